@@ -1,0 +1,67 @@
+cmake_minimum_required(VERSION 3.25)
+project(granshear VERSION 0.1.0 LANGUAGES C CXX)
+
+# Release by default for the program; tests and benchmarks use the same flags.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(GRANSHEAR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(GRANSHEAR_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+
+# Version and commit for provenance records.
+execute_process(
+  COMMAND git rev-parse --short=12 HEAD
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+  OUTPUT_VARIABLE GRANSHEAR_GIT_COMMIT
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT GRANSHEAR_GIT_COMMIT)
+  set(GRANSHEAR_GIT_COMMIT "unknown")
+endif()
+configure_file(src/version.hpp.in ${CMAKE_BINARY_DIR}/generated/version.hpp @ONLY)
+
+add_library(granshear_warnings INTERFACE)
+target_compile_options(granshear_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                                    -Wno-sign-conversion)
+
+# Floating-point: no contraction into FMA, so that every code path (vectorised or not, any thread
+# count) rounds the same way and results are bitwise reproducible.
+add_library(granshear_fp INTERFACE)
+target_compile_options(granshear_fp INTERFACE -ffp-contract=off -fno-math-errno)
+if(GRANSHEAR_NATIVE)
+  target_compile_options(granshear_fp INTERFACE -march=native)
+endif()
+
+file(GLOB GRANSHEAR_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM GRANSHEAR_SOURCES ${CMAKE_SOURCE_DIR}/src/main.cpp)
+add_library(granshear_core STATIC ${GRANSHEAR_SOURCES})
+target_include_directories(granshear_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated
+                                                 ${HDF5_INCLUDE_DIRS})
+target_link_libraries(
+  granshear_core
+  PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json fmt::fmt ${HDF5_C_LIBRARIES}
+         granshear_fp
+  PRIVATE granshear_warnings)
+target_compile_definitions(granshear_core PUBLIC ${HDF5_DEFINITIONS})
+
+add_executable(dem src/main.cpp)
+target_link_libraries(dem PRIVATE granshear_core CLI11::CLI11 granshear_warnings)
+set_target_properties(dem PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+if(GRANSHEAR_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,143 @@
+#include "contact_list.hpp"
+
+#include <algorithm>
+#include <numeric>
+
+namespace gs {
+namespace {
+
+template <class T>
+std::vector<T> permuted(const std::vector<T>& v, const std::vector<std::size_t>& order) {
+  std::vector<T> out(v.size());
+  for (std::size_t k = 0; k < order.size(); ++k) out[k] = v[order[k]];
+  return out;
+}
+
+}  // namespace
+
+void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles) {
+  const std::size_t m = cand.i.size();
+  std::vector<double> nfs(m, 0.0), nmom(m, 0.0), nfn(m, 0.0);
+  // Linear merge of two (i, j)-sorted lists.
+  std::size_t a = 0;
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::int64_t key = (static_cast<std::int64_t>(cand.i[k]) << 32) | cand.j[k];
+    while (a < i.size() && ((static_cast<std::int64_t>(i[a]) << 32) | j[a]) < key) ++a;
+    if (a < i.size() && i[a] == cand.i[k] && j[a] == cand.j[k]) {
+      nfs[k] = fs[a];
+      nmom[k] = moment[a];
+      nfn[k] = fn[a];
+    }
+  }
+  i = cand.i;
+  j = cand.j;
+  fs = std::move(nfs);
+  moment = std::move(nmom);
+  fn = std::move(nfn);
+  fx.assign(m, 0.0);
+  fy.assign(m, 0.0);
+  ti.assign(m, 0.0);
+  tj.assign(m, 0.0);
+  index(num_particles);
+}
+
+void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles) {
+  const std::size_t m = i.size();
+  for (std::size_t k = 0; k < m; ++k) {
+    std::int32_t a = old_to_new[i[k]], b = old_to_new[j[k]];
+    if (a > b) {
+      // Swapping the roles of i and j flips n and t: F_s (force on j along t) is unchanged, the
+      // rolling moment (+M on i) changes sign.
+      std::swap(a, b);
+      moment[k] = -moment[k];
+    }
+    i[k] = a;
+    j[k] = b;
+  }
+  std::vector<std::size_t> order(m);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    return i[x] != i[y] ? i[x] < i[y] : j[x] < j[y];
+  });
+  i = permuted(i, order);
+  j = permuted(j, order);
+  fs = permuted(fs, order);
+  moment = permuted(moment, order);
+  fn = permuted(fn, order);
+  fx = permuted(fx, order);
+  fy = permuted(fy, order);
+  ti = permuted(ti, order);
+  tj = permuted(tj, order);
+  index(num_particles);
+}
+
+std::size_t PairContacts::touching() const {
+  return static_cast<std::size_t>(std::count_if(fn.begin(), fn.end(), [](double f) { return f > 0.0; }));
+}
+
+void PairContacts::index(std::size_t num_particles) {
+  const std::size_t m = i.size();
+  i_start.assign(num_particles + 1, 0);
+  j_start.assign(num_particles + 1, 0);
+  for (std::size_t k = 0; k < m; ++k) {
+    ++i_start[i[k] + 1];
+    ++j_start[j[k] + 1];
+  }
+  std::partial_sum(i_start.begin(), i_start.end(), i_start.begin());
+  std::partial_sum(j_start.begin(), j_start.end(), j_start.begin());
+  j_index.resize(m);
+  std::vector<std::int32_t> fill(j_start.begin(), j_start.end() - 1);
+  for (std::size_t k = 0; k < m; ++k) j_index[fill[j[k]]++] = static_cast<std::int32_t>(k);
+}
+
+void WallContacts::rebuild(const std::vector<std::int32_t>& cp, const std::vector<std::int32_t>& cw,
+                           std::size_t num_particles) {
+  const std::size_t m = cp.size();
+  std::vector<double> nfs(m, 0.0), nmom(m, 0.0), nfn(m, 0.0);
+  std::size_t a = 0;
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::int64_t key = (static_cast<std::int64_t>(cp[k]) << 32) | cw[k];
+    while (a < p.size() && ((static_cast<std::int64_t>(p[a]) << 32) | w[a]) < key) ++a;
+    if (a < p.size() && p[a] == cp[k] && w[a] == cw[k]) {
+      nfs[k] = fs[a];
+      nmom[k] = moment[a];
+      nfn[k] = fn[a];
+    }
+  }
+  p = cp;
+  w = cw;
+  fs = std::move(nfs);
+  moment = std::move(nmom);
+  fn = std::move(nfn);
+  fx.assign(m, 0.0);
+  fy.assign(m, 0.0);
+  t.assign(m, 0.0);
+  index(num_particles);
+}
+
+void WallContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles) {
+  const std::size_t m = p.size();
+  for (std::size_t k = 0; k < m; ++k) p[k] = old_to_new[p[k]];
+  std::vector<std::size_t> order(m);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+    return p[x] != p[y] ? p[x] < p[y] : w[x] < w[y];
+  });
+  p = permuted(p, order);
+  w = permuted(w, order);
+  fs = permuted(fs, order);
+  moment = permuted(moment, order);
+  fn = permuted(fn, order);
+  fx = permuted(fx, order);
+  fy = permuted(fy, order);
+  t = permuted(t, order);
+  index(num_particles);
+}
+
+void WallContacts::index(std::size_t num_particles) {
+  p_start.assign(num_particles + 1, 0);
+  for (std::size_t k = 0; k < p.size(); ++k) ++p_start[p[k] + 1];
+  std::partial_sum(p_start.begin(), p_start.end(), p_start.begin());
+}
+
+}  // namespace gs

@@ -1,0 +1,168 @@
+#include "neighbor_search.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "contact_law.hpp"
+
+namespace gs {
+namespace {
+
+struct Grid {
+  double x0 = 0, y0 = 0, h = 1;
+  int nx = 1, ny = 1;
+  std::vector<std::int32_t> start;  // cell -> first entry in `items`, size nx*ny+1
+  std::vector<std::int32_t> items;  // particle indices grouped by cell, ascending within a cell
+
+  int cell_x(double x) const { return std::clamp(static_cast<int>((x - x0) / h), 0, nx - 1); }
+  int cell_y(double y) const { return std::clamp(static_cast<int>((y - y0) / h), 0, ny - 1); }
+};
+
+Grid build_grid(const Particles& p, double h) {
+  Grid g;
+  const std::size_t n = p.size();
+  double xmin = std::numeric_limits<double>::max(), ymin = xmin;
+  double xmax = std::numeric_limits<double>::lowest(), ymax = xmax;
+  for (std::size_t k = 0; k < n; ++k) {
+    xmin = std::min(xmin, p.x[k]);
+    xmax = std::max(xmax, p.x[k]);
+    ymin = std::min(ymin, p.y[k]);
+    ymax = std::max(ymax, p.y[k]);
+  }
+  if (n == 0) xmin = xmax = ymin = ymax = 0.0;
+  // Cap the cell count so a stray particle far away cannot make the grid huge: larger cells are
+  // still correct, only slower.
+  const double max_cells_1d = 1 << 12;
+  h = std::max({h, (xmax - xmin) / (max_cells_1d - 1), (ymax - ymin) / (max_cells_1d - 1)});
+  g.h = h;
+  g.x0 = xmin;
+  g.y0 = ymin;
+  g.nx = static_cast<int>(std::floor((xmax - xmin) / h) + 1);
+  g.ny = static_cast<int>(std::floor((ymax - ymin) / h) + 1);
+  g.start.assign(static_cast<std::size_t>(g.nx) * g.ny + 1, 0);
+  std::vector<std::int32_t> cell_of(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    cell_of[k] = g.cell_y(p.y[k]) * g.nx + g.cell_x(p.x[k]);
+    ++g.start[cell_of[k] + 1];
+  }
+  std::partial_sum(g.start.begin(), g.start.end(), g.start.begin());
+  g.items.resize(n);
+  std::vector<std::int32_t> fill(g.start.begin(), g.start.end() - 1);
+  for (std::size_t k = 0; k < n; ++k) g.items[fill[cell_of[k]]++] = static_cast<std::int32_t>(k);
+  return g;
+}
+
+}  // namespace
+
+PairCandidates find_pair_candidates(const Particles& p, double skin) {
+  const std::size_t n = p.size();
+  PairCandidates out;
+  if (n < 2) return out;
+  const double rmax = *std::max_element(p.r.begin(), p.r.end());
+  const Grid g = build_grid(p, 2.0 * rmax + skin);
+
+  // Pass 1: each particle's candidates j > i, counted and stored per block, then concatenated.
+  constexpr std::int64_t kBlock = 512;
+  const std::int64_t nblocks = (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock;
+  std::vector<std::vector<std::int32_t>> block_j(nblocks);
+  std::vector<std::vector<std::int32_t>> block_count(nblocks);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (std::int64_t b = 0; b < nblocks; ++b) {
+    const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
+    auto& js = block_j[b];
+    auto& counts = block_count[b];
+    counts.resize(hi - lo);
+    std::vector<std::int32_t> mine;
+    for (std::int64_t i = lo; i < hi; ++i) {
+      mine.clear();
+      const double xi = p.x[i], yi = p.y[i], ri = p.r[i];
+      const int cx = g.cell_x(xi), cy = g.cell_y(yi);
+      for (int gy = std::max(cy - 1, 0); gy <= std::min(cy + 1, g.ny - 1); ++gy) {
+        for (int gx = std::max(cx - 1, 0); gx <= std::min(cx + 1, g.nx - 1); ++gx) {
+          const int cell = gy * g.nx + gx;
+          for (std::int32_t k = g.start[cell]; k < g.start[cell + 1]; ++k) {
+            const std::int32_t j = g.items[k];
+            if (j <= i) continue;
+            const double dx = p.x[j] - xi, dy = p.y[j] - yi;
+            const double cut = ri + p.r[j] + skin;
+            if (dx * dx + dy * dy < cut * cut) mine.push_back(j);
+          }
+        }
+      }
+      std::sort(mine.begin(), mine.end());
+      counts[i - lo] = static_cast<std::int32_t>(mine.size());
+      js.insert(js.end(), mine.begin(), mine.end());
+    }
+  }
+  std::size_t total = 0;
+  for (const auto& js : block_j) total += js.size();
+  out.i.reserve(total);
+  out.j.reserve(total);
+  for (std::int64_t b = 0; b < nblocks; ++b) {
+    const std::int64_t lo = b * kBlock;
+    std::size_t k = 0;
+    for (std::size_t q = 0; q < block_count[b].size(); ++q) {
+      for (std::int32_t c = 0; c < block_count[b][q]; ++c, ++k) {
+        out.i.push_back(static_cast<std::int32_t>(lo + q));
+        out.j.push_back(block_j[b][k]);
+      }
+    }
+  }
+  return out;
+}
+
+PairCandidates find_pair_candidates_brute_force(const Particles& p, double skin) {
+  PairCandidates out;
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i];
+      const double cut = p.r[i] + p.r[j] + skin;
+      if (dx * dx + dy * dy < cut * cut) {
+        out.i.push_back(static_cast<std::int32_t>(i));
+        out.j.push_back(static_cast<std::int32_t>(j));
+      }
+    }
+  }
+  return out;
+}
+
+void find_wall_candidates(const Particles& p, const std::vector<Wall>& walls, double skin,
+                          std::vector<std::int32_t>& out_p, std::vector<std::int32_t>& out_w) {
+  out_p.clear();
+  out_w.clear();
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const Vec2 c{p.x[k], p.y[k]};
+    for (std::size_t w = 0; w < walls.size(); ++w) {
+      const Vec2 q = closest_point_on_segment(walls[w].a, walls[w].b, c);
+      const double cut = p.r[k] + skin;
+      if (norm2(c - q) < cut * cut) {
+        out_p.push_back(static_cast<std::int32_t>(k));
+        out_w.push_back(static_cast<std::int32_t>(w));
+      }
+    }
+  }
+}
+
+std::vector<std::int32_t> spatial_order(const Particles& p, double cell) {
+  const std::size_t n = p.size();
+  std::vector<std::int32_t> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  if (n == 0) return perm;
+  const Grid g = build_grid(p, cell);
+  // Cells are visited row by row; within a cell, by ascending old index. Boustrophedon rows keep
+  // the end of one row next to the start of the next.
+  std::size_t k = 0;
+  for (int gy = 0; gy < g.ny; ++gy) {
+    for (int s = 0; s < g.nx; ++s) {
+      const int gx = (gy % 2 == 0) ? s : g.nx - 1 - s;
+      const int c = gy * g.nx + gx;
+      for (std::int32_t q = g.start[c]; q < g.start[c + 1]; ++q) perm[k++] = g.items[q];
+    }
+  }
+  return perm;
+}
+
+}  // namespace gs

@@ -1,0 +1,7 @@
+include(GoogleTest)
+function(granshear_test name label)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE granshear_core GTest::gtest_main granshear_warnings)
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+granshear_test(test_neighbor unit)
