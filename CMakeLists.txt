@@ -7,7 +7,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(GRANSHEAR_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(GRANSHEAR_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+option(GRANSHEAR_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -54,7 +54,8 @@ target_link_libraries(
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json fmt::fmt ${HDF5_C_LIBRARIES}
          granshear_fp
   PRIVATE granshear_warnings)
-target_compile_definitions(granshear_core PUBLIC ${HDF5_DEFINITIONS})
+target_compile_definitions(granshear_core PUBLIC ${HDF5_DEFINITIONS}
+                                          PRIVATE GRANSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(dem src/main.cpp)
 target_link_libraries(dem PRIVATE granshear_core CLI11::CLI11 granshear_warnings)

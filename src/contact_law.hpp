@@ -11,11 +11,14 @@
 //            M <- M - k_r (w_i - w_j) dt, |M| <= mu_r Rbar F_n        [N m/m]
 //   Force on j: +(F_n + F_dn) n + (F_s + F_ds) t; on i the opposite.
 //   Torques: -R_i F_s + M on i, -R_j F_s - M on j.
-//   Dashpots (optional): F_dn = -2 beta_n sqrt(m_eff k_n) v_n, F_ds = -2 beta_s sqrt(m_eff k_s) v_t,
-//   the shear dashpot inactive while sliding, the total normal force never tensile.
-// Energy increments returned per call are dissipations over this step [J/m]: slip (friction),
-// rolling slip, and dashpot work. A slip dissipation is work done on the spring (trapezoidal rule
-// over the step) minus the change of its stored energy, so it is exact for the linear spring.
+//   Dashpots (optional): F_dn = -2 beta_n sqrt(m_eff k_n) v_n, F_ds = -2 beta_s sqrt(m_eff k_s)
+//   v_t, the shear dashpot inactive while sliding, the total normal force never tensile.
+// Energy increments returned per call are dissipations over this step [J/m]: slip (friction) and
+// rolling slip, each the work done on the spring (trapezoidal rule over the step) minus the change
+// of its stored energy, so exact for the linear spring. The dashpot part of the force is returned
+// separately: its work is booked by the engine with the particles' mean velocity over the step,
+// as for local damping, which keeps the energy balance of the centred scheme exact.
+#include <algorithm>
 #include <cmath>
 
 #include "contact_params.hpp"
@@ -31,13 +34,14 @@ struct ContactHistory {
 
 /// What one evaluation of a contact gives back to the engine.
 struct ContactResult {
-  Vec2 force_on_j{};      ///< total contact force on body j [N/m]
-  double torque_i = 0.0;  ///< [N m/m]
-  double torque_j = 0.0;  ///< [N m/m]
-  double normal_force = 0.0;  ///< F_n of the linear spring (no dashpot) [N/m]
+  Vec2 force_on_j{};            ///< total contact force on body j [N/m]
+  double torque_i = 0.0;        ///< [N m/m]
+  double torque_j = 0.0;        ///< [N m/m]
+  double normal_force = 0.0;    ///< F_n of the linear spring (no dashpot) [N/m]
   double slip_energy = 0.0;     ///< friction dissipation this step [J/m]
   double rolling_energy = 0.0;  ///< rolling-slip dissipation this step [J/m]
-  double dashpot_energy = 0.0;  ///< viscous dissipation this step [J/m]
+  Vec2 dashpot_on_j{};          ///< dashpot part of force_on_j [N/m]
+  double dashpot_torque = 0.0;  ///< lever-arm factor: shear dashpot torque on k is -R_k * this
 };
 
 /// Precomputed per-family constants so the kernel does no divisions that can be hoisted.
@@ -61,6 +65,11 @@ struct ContactConstants {
   }
 };
 
+/// x limited to [-m, m] (m >= 0); compiles to min/max instructions.
+inline double clamp_abs(double x, double m) {
+  return std::min(std::max(x, -m), m);
+}
+
 /// Evaluates a contact that is touching (delta >= 0, dist > 0) and updates its history.
 ///   n: unit normal i->j; delta: overlap [m]; dv: v_j - v_i [m/s]; wi, wj: angular velocities
 ///   [rad/s]; ri, rj: lever arms (0 for a wall); rbar: rolling radius; m_eff: effective mass [kg/m]
@@ -68,6 +77,8 @@ struct ContactConstants {
 inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double delta, Vec2 dv,
                                       double wi, double wj, double ri, double rj, double rbar,
                                       double m_eff, double dt, ContactHistory& h) {
+  // Written without data-dependent branches (caps by min/max, energies by masks): the sign of the
+  // relative motion changes from contact to contact and mispredicted branches would dominate.
   ContactResult out;
   const Vec2 t = perp(n);
   const double fn = c.kn * delta;
@@ -77,15 +88,13 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
   const double vt = dot(dv, t) - (wi * ri + wj * rj);
   const double du = vt * dt;  // relative shear displacement increment [m]
   const double fs_old = h.shear_force;
-  double fs = fs_old - c.ks * du;
+  const double fs_trial = fs_old - c.ks * du;
   const double fs_max = c.mu * fn;
-  bool sliding = false;
-  if (std::fabs(fs) > fs_max) {
-    fs = std::copysign(fs_max, fs);
-    sliding = true;
-    // Work done on the spring minus its stored-energy change.
-    out.slip_energy = -0.5 * (fs_old + fs) * du - (fs * fs - fs_old * fs_old) / (2.0 * c.ks);
-  }
+  const double fs = clamp_abs(fs_trial, fs_max);
+  const bool sliding = fs != fs_trial;
+  // Slip dissipation: work done on the spring minus its stored-energy change.
+  const double e_slip = -0.5 * (fs_old + fs) * du - (fs * fs - fs_old * fs_old) / (2.0 * c.ks);
+  out.slip_energy = sliding ? e_slip : 0.0;
   h.shear_force = fs;
 
   // Rolling resistance (rrlinear).
@@ -94,12 +103,11 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
     const double kr = c.ks * rbar * rbar;
     const double dtheta = (wi - wj) * dt;
     const double m_old = h.moment;
-    m = m_old - kr * dtheta;
+    const double m_trial = m_old - kr * dtheta;
     const double m_max = c.mur * rbar * fn;
-    if (std::fabs(m) > m_max) {
-      m = std::copysign(m_max, m);
-      out.rolling_energy = -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) / (2.0 * kr);
-    }
+    m = clamp_abs(m_trial, m_max);
+    const double e_roll = -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) / (2.0 * kr);
+    out.rolling_energy = m != m_trial ? e_roll : 0.0;
     h.moment = m;
   }
 
@@ -107,12 +115,12 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
   double fs_total = fs;
   if (c.dashpots) {
     const double vn = dot(dv, n);  // separation rate [m/s]
-    double fdn = -c.two_beta_n * std::sqrt(m_eff * c.kn) * vn;
-    if (fn + fdn < 0.0) fdn = -fn;  // no tension
+    const double fdn = std::max(-c.two_beta_n * std::sqrt(m_eff * c.kn) * vn, -fn);  // no tension
     const double fds = sliding ? 0.0 : -c.two_beta_s * std::sqrt(m_eff * c.ks) * vt;
     fn_total += fdn;
     fs_total += fds;
-    out.dashpot_energy = -(fdn * vn + fds * vt) * dt;
+    out.dashpot_on_j = fdn * n + fds * perp(n);
+    out.dashpot_torque = fds;
   }
 
   out.force_on_j = fn_total * n + fs_total * t;

@@ -34,10 +34,6 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   fs = std::move(nfs);
   moment = std::move(nmom);
   fn = std::move(nfn);
-  fx.assign(m, 0.0);
-  fy.assign(m, 0.0);
-  ti.assign(m, 0.0);
-  tj.assign(m, 0.0);
   index(num_particles);
 }
 
@@ -54,44 +50,42 @@ void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_
     i[k] = a;
     j[k] = b;
   }
+  // Restore the (i, j) order: counting sort by i, then the few contacts of each i by j.
+  std::vector<std::int32_t> start(num_particles + 1, 0);
+  for (std::size_t k = 0; k < m; ++k) ++start[i[k] + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
   std::vector<std::size_t> order(m);
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-    return i[x] != i[y] ? i[x] < i[y] : j[x] < j[y];
-  });
+  {
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t k = 0; k < m; ++k) order[fill[i[k]]++] = k;
+  }
+  for (std::size_t p = 0; p < num_particles; ++p) {
+    auto* lo = order.data() + start[p];
+    auto* hi = order.data() + start[p + 1];
+    for (auto* a = lo + 1; a < hi; ++a)  // insertion sort: a handful of entries
+      for (auto* b = a; b > lo && j[*(b - 1)] > j[*b]; --b) std::swap(*(b - 1), *b);
+  }
   i = permuted(i, order);
   j = permuted(j, order);
   fs = permuted(fs, order);
   moment = permuted(moment, order);
   fn = permuted(fn, order);
-  fx = permuted(fx, order);
-  fy = permuted(fy, order);
-  ti = permuted(ti, order);
-  tj = permuted(tj, order);
   index(num_particles);
 }
 
 std::size_t PairContacts::touching() const {
-  return static_cast<std::size_t>(std::count_if(fn.begin(), fn.end(), [](double f) { return f > 0.0; }));
+  return static_cast<std::size_t>(
+      std::count_if(fn.begin(), fn.end(), [](double f) { return f > 0.0; }));
 }
 
 void PairContacts::index(std::size_t num_particles) {
-  const std::size_t m = i.size();
   i_start.assign(num_particles + 1, 0);
-  j_start.assign(num_particles + 1, 0);
-  for (std::size_t k = 0; k < m; ++k) {
-    ++i_start[i[k] + 1];
-    ++j_start[j[k] + 1];
-  }
+  for (std::size_t k = 0; k < i.size(); ++k) ++i_start[i[k] + 1];
   std::partial_sum(i_start.begin(), i_start.end(), i_start.begin());
-  std::partial_sum(j_start.begin(), j_start.end(), j_start.begin());
-  j_index.resize(m);
-  std::vector<std::int32_t> fill(j_start.begin(), j_start.end() - 1);
-  for (std::size_t k = 0; k < m; ++k) j_index[fill[j[k]]++] = static_cast<std::int32_t>(k);
 }
 
-void WallContacts::rebuild(const std::vector<std::int32_t>& cp, const std::vector<std::int32_t>& cw,
-                           std::size_t num_particles) {
+void WallContacts::rebuild(const std::vector<std::int32_t>& cp,
+                           const std::vector<std::int32_t>& cw) {
   const std::size_t m = cp.size();
   std::vector<double> nfs(m, 0.0), nmom(m, 0.0), nfn(m, 0.0);
   std::size_t a = 0;
@@ -109,35 +103,20 @@ void WallContacts::rebuild(const std::vector<std::int32_t>& cp, const std::vecto
   fs = std::move(nfs);
   moment = std::move(nmom);
   fn = std::move(nfn);
-  fx.assign(m, 0.0);
-  fy.assign(m, 0.0);
-  t.assign(m, 0.0);
-  index(num_particles);
 }
 
-void WallContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles) {
+void WallContacts::remap(const std::vector<std::int32_t>& old_to_new) {
   const std::size_t m = p.size();
   for (std::size_t k = 0; k < m; ++k) p[k] = old_to_new[p[k]];
   std::vector<std::size_t> order(m);
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
-    return p[x] != p[y] ? p[x] < p[y] : w[x] < w[y];
-  });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t x, std::size_t y) { return p[x] != p[y] ? p[x] < p[y] : w[x] < w[y]; });
   p = permuted(p, order);
   w = permuted(w, order);
   fs = permuted(fs, order);
   moment = permuted(moment, order);
   fn = permuted(fn, order);
-  fx = permuted(fx, order);
-  fy = permuted(fy, order);
-  t = permuted(t, order);
-  index(num_particles);
-}
-
-void WallContacts::index(std::size_t num_particles) {
-  p_start.assign(num_particles + 1, 0);
-  for (std::size_t k = 0; k < p.size(); ++k) ++p_start[p[k] + 1];
-  std::partial_sum(p_start.begin(), p_start.end(), p_start.begin());
 }
 
 }  // namespace gs

@@ -3,10 +3,8 @@
 //
 // Ball-ball pairs are kept sorted by (i, j), i < j, so that
 //  - the history of a pair is carried over a rebuild by a linear merge of two sorted lists,
-//  - the contacts in which particle p is `i` form one contiguous range, and those in which it is
-//    `j` are listed in ascending contact order in a CSR index.
-// The per-step results (force on j, torques) are written per contact by a parallel loop and then
-// gathered per particle in that fixed order, so sums never depend on the thread count.
+//  - the contacts in which particle p is `i` form one contiguous range [i_start[p], i_start[p+1]),
+//    which lets the engine hand out contacts by bands of particles (see simulation.hpp).
 #include <cstdint>
 #include <vector>
 
@@ -16,15 +14,10 @@
 namespace gs {
 
 struct PairContacts {
-  std::vector<std::int32_t> i, j;  ///< particle indices, i < j, sorted
-  std::vector<double> fs, moment;  ///< history: shear force [N/m], rolling moment [N m/m]
-  std::vector<double> fn;          ///< normal spring force of the last step (0: not touching)
-  std::vector<double> fx, fy;      ///< total force on j of the last step [N/m]
-  std::vector<double> ti, tj;      ///< torques on i and j of the last step [N m/m]
-  // Gather index, rebuilt with the list.
+  std::vector<std::int32_t> i, j;     ///< particle indices, i < j, sorted
+  std::vector<double> fs, moment;     ///< history: shear force [N/m], rolling moment [N m/m]
+  std::vector<double> fn;             ///< normal spring force of the last step (0: not touching)
   std::vector<std::int32_t> i_start;  ///< contacts with i == p: [i_start[p], i_start[p+1])
-  std::vector<std::int32_t> j_start;  ///< j_index[j_start[p] .. j_start[p+1]) has j == p
-  std::vector<std::int32_t> j_index;
 
   std::size_t size() const { return i.size(); }
 
@@ -45,16 +38,10 @@ struct WallContacts {
   std::vector<std::int32_t> p, w;  ///< particle and wall, sorted by (p, w)
   std::vector<double> fs, moment;  ///< history
   std::vector<double> fn;          ///< normal spring force of the last step
-  std::vector<double> fx, fy, t;   ///< force and torque on the particle of the last step
-  std::vector<std::int32_t> p_start;  ///< contacts of particle q: [p_start[q], p_start[q+1])
 
   std::size_t size() const { return p.size(); }
-  void rebuild(const std::vector<std::int32_t>& cp, const std::vector<std::int32_t>& cw,
-               std::size_t num_particles);
-  void remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles);
-
- private:
-  void index(std::size_t num_particles);
+  void rebuild(const std::vector<std::int32_t>& cp, const std::vector<std::int32_t>& cw);
+  void remap(const std::vector<std::int32_t>& old_to_new);
 };
 
 }  // namespace gs

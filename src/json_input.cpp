@@ -27,7 +27,9 @@ void JsonNode::fail(const std::string& msg) const {
   throw InputError(fmt::format("{}: {}: {}", file_, path_.empty() ? "/" : path_, msg));
 }
 
-bool JsonNode::has(const std::string& key) const { return j_.is_object() && j_.contains(key); }
+bool JsonNode::has(const std::string& key) const {
+  return j_.is_object() && j_.contains(key);
+}
 
 JsonNode JsonNode::child(const std::string& key) {
   if (!j_.is_object()) fail("expected an object");
@@ -84,7 +86,9 @@ Vec2 JsonNode::as_vec2() const {
   return {j_[0].get<double>(), j_[1].get<double>()};
 }
 
-double JsonNode::number(const std::string& key) { return child(key).as_number(); }
+double JsonNode::number(const std::string& key) {
+  return child(key).as_number();
+}
 double JsonNode::number_or(const std::string& key, double def) {
   return has(key) ? child(key).as_number() : def;
 }
@@ -94,7 +98,9 @@ std::int64_t JsonNode::integer_or(const std::string& key, std::int64_t def) {
 bool JsonNode::boolean_or(const std::string& key, bool def) {
   return has(key) ? child(key).as_bool() : def;
 }
-std::string JsonNode::string(const std::string& key) { return child(key).as_string(); }
+std::string JsonNode::string(const std::string& key) {
+  return child(key).as_string();
+}
 std::string JsonNode::string_or(const std::string& key, const std::string& def) {
   return has(key) ? child(key).as_string() : def;
 }

@@ -12,13 +12,13 @@ namespace gs {
 
 struct Particles {
   // Hot: state at time t (positions) and t - dt/2 (velocities), PFC's centred scheme.
-  std::vector<double> x, y;     ///< centre [m]
-  std::vector<double> vx, vy;   ///< velocity [m/s]
-  std::vector<double> w;        ///< angular velocity, counter-clockwise [rad/s]
-  std::vector<double> theta;    ///< accumulated rotation [rad]
-  std::vector<double> r;        ///< radius [m]
-  std::vector<double> inv_m;    ///< 1/m, m = rho pi R^2 (unit thickness) [1/kg]
-  std::vector<double> inv_i;    ///< 1/I, I = m R^2 / 2 [1/(kg m^2)]
+  std::vector<double> x, y;       ///< centre [m]
+  std::vector<double> vx, vy;     ///< velocity [m/s]
+  std::vector<double> w;          ///< angular velocity, counter-clockwise [rad/s]
+  std::vector<double> theta;      ///< accumulated rotation [rad]
+  std::vector<double> r;          ///< radius [m]
+  std::vector<double> inv_m;      ///< 1/m, m = rho pi R^2 (unit thickness) [1/kg]
+  std::vector<double> inv_i;      ///< 1/I, I = m R^2 / 2 [1/(kg m^2)]
   std::vector<double> fx, fy, t;  ///< net force and moment of the last step, before damping
   // Cold.
   std::vector<std::int64_t> id;  ///< stable particle id

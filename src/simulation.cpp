@@ -1,6 +1,7 @@
 #include "simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -11,9 +12,14 @@ namespace {
 
 constexpr std::int64_t kBlock = 1024;  // reduction block (contacts or particles)
 
-std::int64_t num_blocks(std::size_t n) { return (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock; }
+std::int64_t num_blocks(std::size_t n) {
+  return (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock;
+}
 
-inline double sgn(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+/// sign(v) in {-1, 0, 1}, without branches.
+inline double sgn(double v) {
+  return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0);
+}
 
 template <class T>
 void apply_perm(std::vector<T>& v, const std::vector<std::int32_t>& perm) {
@@ -61,7 +67,10 @@ void Simulation::update_masses() {
     p_.inv_i[k] = 2.0 / (m * p_.r[k] * p_.r[k]);
   }
   const double rmin = p_.size() ? *std::min_element(p_.r.begin(), p_.r.end()) : 0.0;
+  const double rmax = p_.size() ? *std::max_element(p_.r.begin(), p_.r.end()) : 0.0;
   skin_ = params_.skin_fraction * rmin;
+  // Wall candidates are few (the boundary layer), so their skin can be wide: rare rebuilds.
+  wall_skin_ = std::max(skin_, rmax);
 }
 
 void Simulation::particles_changed() {
@@ -87,18 +96,43 @@ void Simulation::set_time_step(double dt) {
 }
 
 bool Simulation::needs_rebuild() const {
-  if (force_rebuild_) return true;
-  return 2.0 * acc_.disp_bound >= skin_ || acc_.disp_bound + acc_.wall_disp_bound >= skin_;
+  return force_rebuild_ || 2.0 * std::sqrt(max_disp2_) >= skin_;
+}
+
+bool Simulation::needs_wall_rebuild() const {
+  // A particle and a wall approach each other by at most the particle's displacement since the
+  // wall build plus the wall's.
+  if (wall_ref_.size() != walls_.size()) return true;
+  double wd2 = 0.0;
+  for (std::size_t k = 0; k < walls_.size(); ++k)
+    wd2 = std::max(wd2, norm2(walls_[k].a - wall_ref_[k]));
+  return wall_particle_disp_ + std::sqrt(max_disp2_) + std::sqrt(wd2) >= wall_skin_;
+}
+
+void Simulation::rebuild_wall_list() {
+  std::vector<std::int32_t> cp, cw;
+  find_wall_candidates(p_, walls_, wall_skin_, cp, cw);
+  wcon_.rebuild(cp, cw);
+  wall_ref_.resize(walls_.size());
+  for (std::size_t k = 0; k < walls_.size(); ++k) wall_ref_[k] = walls_[k].a;
+  wall_particle_disp_ = -std::sqrt(max_disp2_);  // displacement before this build does not count
 }
 
 void Simulation::rebuild_neighbors() {
   const std::size_t n = p_.size();
-  // Reorder particles along rows of cells for memory locality.
-  if (n > 0) {
+  // Reordering costs as much as the search; positions drift slowly, so it is done on every
+  // kReorderEvery-th build only (and whenever particles changed).
+  constexpr std::int64_t kReorderEvery = 16;
+  const bool reorder = force_rebuild_ || builds_since_reorder_ + 1 >= kReorderEvery;
+  builds_since_reorder_ = reorder ? 0 : builds_since_reorder_ + 1;
+  const bool walls_stale = force_rebuild_ || needs_wall_rebuild();
+  if (n > 0 && reorder) {
+    // Reorder particles along rows of cells for memory locality and narrow bands.
     const double rmax = *std::max_element(p_.r.begin(), p_.r.end());
-    const std::vector<std::int32_t> perm = spatial_order(p_, 4.0 * rmax);
+    const std::vector<std::int32_t> perm = spatial_order(p_, 2.0 * rmax);
     bool identity = true;
-    for (std::size_t k = 0; k < n && identity; ++k) identity = perm[k] == static_cast<std::int32_t>(k);
+    for (std::size_t k = 0; k < n && identity; ++k)
+      identity = perm[k] == static_cast<std::int32_t>(k);
     if (!identity) {
       for (auto* v : {&p_.x, &p_.y, &p_.vx, &p_.vy, &p_.w, &p_.theta, &p_.r, &p_.inv_m, &p_.inv_i,
                       &p_.fx, &p_.fy, &p_.t})
@@ -107,86 +141,126 @@ void Simulation::rebuild_neighbors() {
       std::vector<std::int32_t> old_to_new(n);
       for (std::size_t k = 0; k < n; ++k) old_to_new[perm[k]] = static_cast<std::int32_t>(k);
       pairs_.remap(old_to_new, n);
-      wcon_.remap(old_to_new, n);
+      wcon_.remap(old_to_new);
     }
   }
   pairs_.rebuild(find_pair_candidates(p_, skin_), n);
-  std::vector<std::int32_t> cp, cw;
-  find_wall_candidates(p_, walls_, skin_, cp, cw);
-  wcon_.rebuild(cp, cw, n);
-  acc_.disp_bound = 0.0;
-  acc_.wall_disp_bound = 0.0;
+  // Band size: every contact (i, j) must have j < (band(i) + 2) B, i.e. j - i < B suffices.
+  std::int32_t gap = 0;
+  for (std::size_t k = 0; k < pairs_.size(); ++k) gap = std::max(gap, pairs_.j[k] - pairs_.i[k]);
+  constexpr std::size_t kMinBand = 256;
+  band_ = std::max<std::size_t>(kMinBand, static_cast<std::size_t>(gap) + 1);
+  // The wall list keeps its history of particle displacements across pair builds.
+  wall_particle_disp_ += std::sqrt(max_disp2_);
+  x_ref_ = p_.x;
+  y_ref_ = p_.y;
+  max_disp2_ = 0.0;
+  if (walls_stale) rebuild_wall_list();
   force_rebuild_ = false;
   ++builds_;
 }
 
-void Simulation::compute_pair_forces() {
-  const std::size_t nc = pairs_.size();
-  const std::int64_t nb = num_blocks(nc);
-  block_scratch_.assign(nb, {0.0, 0.0, 0.0});
+void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
+  const std::size_t n = p_.size();
+  const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
+  const std::int32_t c_lo = pairs_.i_start[p_lo], c_hi = pairs_.i_start[p_hi];
   const double dt = dt_;
   const ContactConstants c = bb_;
-  const std::int32_t* ci = pairs_.i.data();
-  const std::int32_t* cj = pairs_.j.data();
-  double* fs = pairs_.fs.data();
-  double* mom = pairs_.moment.data();
-  double* fn = pairs_.fn.data();
-  double* cfx = pairs_.fx.data();
-  double* cfy = pairs_.fy.data();
-  double* cti = pairs_.ti.data();
-  double* ctj = pairs_.tj.data();
-  const double* x = p_.x.data();
-  const double* y = p_.y.data();
-  const double* vx = p_.vx.data();
-  const double* vy = p_.vy.data();
-  const double* w = p_.w.data();
-  const double* r = p_.r.data();
-  const double* inv_m = p_.inv_m.data();
-#pragma omp parallel for schedule(static)
-  for (std::int64_t b = 0; b < nb; ++b) {
-    const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, nc);
-    double e_slip = 0.0, e_roll = 0.0, e_dash = 0.0;
-    for (std::int64_t k = lo; k < hi; ++k) {
-      const std::int32_t i = ci[k], j = cj[k];
-      const double dx = x[j] - x[i], dy = y[j] - y[i];
-      const double rsum = r[i] + r[j];
-      const double d2 = dx * dx + dy * dy;
-      if (d2 > rsum * rsum || d2 == 0.0) {
-        fs[k] = 0.0;
-        mom[k] = 0.0;
-        fn[k] = 0.0;
-        cfx[k] = 0.0;
-        cfy[k] = 0.0;
-        cti[k] = 0.0;
-        ctj[k] = 0.0;
-        continue;
+  const std::int32_t* __restrict ci = pairs_.i.data();
+  const std::int32_t* __restrict cj = pairs_.j.data();
+  double* __restrict fs = pairs_.fs.data();
+  double* __restrict mom = pairs_.moment.data();
+  double* __restrict fn = pairs_.fn.data();
+  const double* __restrict x = p_.x.data();
+  const double* __restrict y = p_.y.data();
+  const double* __restrict vx = p_.vx.data();
+  const double* __restrict vy = p_.vy.data();
+  const double* __restrict w = p_.w.data();
+  const double* __restrict r = p_.r.data();
+  const double* __restrict inv_m = p_.inv_m.data();
+  double* __restrict ax = p_.fx.data();
+  double* __restrict ay = p_.fy.data();
+  double* __restrict at = p_.t.data();
+  double* __restrict dx_ = dash_fx_.data();
+  double* __restrict dy_ = dash_fy_.data();
+  double* __restrict dtq = dash_t_.data();
+  const double half_inv_ks = 0.5 / c.ks;
+  double e_slip = 0.0, e_roll = 0.0;
+  for (std::int32_t k = c_lo; k < c_hi; ++k) {
+    const std::int32_t i = ci[k], j = cj[k];
+    const double dx = x[j] - x[i], dy = y[j] - y[i];
+    const double rsum = r[i] + r[j];
+    const double d2 = dx * dx + dy * dy;
+    if (d2 > rsum * rsum || d2 == 0.0) {
+      // Not touching: no force, and the history is reset. Energy left in the shear and rolling
+      // springs of a contact that just opened is lost to friction.
+      const double f0 = fs[k], m0 = mom[k];
+      e_slip += f0 * f0 * half_inv_ks;
+      if (m0 != 0.0) {
+        const double rb = r[i] * r[j] / rsum;
+        e_roll += m0 * m0 * half_inv_ks / (rb * rb);
       }
-      const double dist = std::sqrt(d2);
-      const double inv = 1.0 / dist;
-      const Vec2 nrm{dx * inv, dy * inv};
-      const double rbar = r[i] * r[j] / rsum;
-      const double m_eff = c.dashpots ? 1.0 / (inv_m[i] + inv_m[j]) : 0.0;
-      ContactHistory h{fs[k], mom[k]};
-      const ContactResult res =
-          evaluate_contact(c, nrm, rsum - dist, Vec2{vx[j] - vx[i], vy[j] - vy[i]}, w[i], w[j],
-                           r[i], r[j], rbar, m_eff, dt, h);
-      fs[k] = h.shear_force;
-      mom[k] = h.moment;
-      fn[k] = res.normal_force;
-      cfx[k] = res.force_on_j.x;
-      cfy[k] = res.force_on_j.y;
-      cti[k] = res.torque_i;
-      ctj[k] = res.torque_j;
-      e_slip += res.slip_energy;
-      e_roll += res.rolling_energy;
-      e_dash += res.dashpot_energy;
+      fs[k] = 0.0;
+      mom[k] = 0.0;
+      fn[k] = 0.0;
+      continue;
     }
-    block_scratch_[b] = {e_slip, e_roll, e_dash};
+    const double dist = std::sqrt(d2);
+    const double inv = 1.0 / dist;
+    const Vec2 nrm{dx * inv, dy * inv};
+    const double rbar = r[i] * r[j] / rsum;
+    const double m_eff = c.dashpots ? 1.0 / (inv_m[i] + inv_m[j]) : 0.0;
+    ContactHistory h{fs[k], mom[k]};
+    const ContactResult res =
+        evaluate_contact(c, nrm, rsum - dist, Vec2{vx[j] - vx[i], vy[j] - vy[i]}, w[i], w[j], r[i],
+                         r[j], rbar, m_eff, dt, h);
+    fs[k] = h.shear_force;
+    mom[k] = h.moment;
+    fn[k] = res.normal_force;
+    ax[i] -= res.force_on_j.x;
+    ay[i] -= res.force_on_j.y;
+    at[i] += res.torque_i;
+    ax[j] += res.force_on_j.x;
+    ay[j] += res.force_on_j.y;
+    at[j] += res.torque_j;
+    e_slip += res.slip_energy;
+    e_roll += res.rolling_energy;
+    if (c.dashpots) {
+      dx_[i] -= res.dashpot_on_j.x;
+      dy_[i] -= res.dashpot_on_j.y;
+      dtq[i] -= r[i] * res.dashpot_torque;
+      dx_[j] += res.dashpot_on_j.x;
+      dy_[j] += res.dashpot_on_j.y;
+      dtq[j] -= r[j] * res.dashpot_torque;
+    }
+  }
+  energy = {e_slip, e_roll, 0.0};
+}
+
+void Simulation::compute_pair_forces() {
+  const std::size_t n = p_.size();
+  std::fill(p_.fx.begin(), p_.fx.end(), 0.0);
+  std::fill(p_.fy.begin(), p_.fy.end(), 0.0);
+  std::fill(p_.t.begin(), p_.t.end(), 0.0);
+  dashpots_ = bb_.dashpots || bw_.dashpots;
+  if (dashpots_) {
+    dash_fx_.assign(n, 0.0);
+    dash_fy_.assign(n, 0.0);
+    dash_t_.assign(n, 0.0);
+  }
+  const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
+  block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
+  for (std::int64_t parity = 0; parity < 2; ++parity) {
+    const std::int64_t count = (nbands - parity + 1) / 2;
+#pragma omp parallel for schedule(static, 1)
+    for (std::int64_t q = 0; q < count; ++q) {
+      const std::int64_t b = 2 * q + parity;
+      pair_band(static_cast<std::size_t>(b), block_scratch_[b]);
+    }
   }
   for (const auto& e : block_scratch_) {
     acc_.friction += e[0];
     acc_.rolling += e[1];
-    acc_.dashpot += e[2];
   }
 }
 
@@ -208,8 +282,10 @@ void Simulation::compute_wall_forces() {
     const double d2 = norm2(d);
     const double rq = p_.r[q];
     if (d2 > rq * rq || d2 == 0.0) {
+      const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
+      acc_.friction += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
+      acc_.rolling += 0.5 * m0 * m0 / (c.ks * rq * rq);
       wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
-      wcon_.fx[k] = wcon_.fy[k] = wcon_.t[k] = 0.0;
       continue;
     }
     const double dist = std::sqrt(d2);
@@ -221,12 +297,18 @@ void Simulation::compute_wall_forces() {
     wcon_.fs[k] = h.shear_force;
     wcon_.moment[k] = h.moment;
     wcon_.fn[k] = res.normal_force;
-    wcon_.fx[k] = res.force_on_j.x;
-    wcon_.fy[k] = res.force_on_j.y;
-    wcon_.t[k] = res.torque_j;
+    p_.fx[q] += res.force_on_j.x;
+    p_.fy[q] += res.force_on_j.y;
+    p_.t[q] += res.torque_j;
     acc_.friction += res.slip_energy;
     acc_.rolling += res.rolling_energy;
-    acc_.dashpot += res.dashpot_energy;
+    if (c.dashpots) {
+      dash_fx_[q] += res.dashpot_on_j.x;
+      dash_fy_[q] += res.dashpot_on_j.y;
+      dash_t_[q] -= rq * res.dashpot_torque;
+      // The wall side of the dashpot moves with the wall.
+      acc_.dashpot += dot(res.dashpot_on_j, wl.velocity) * dt;
+    }
     wl.force = wl.force - res.force_on_j;
     if (res.normal_force > 0.0) {
       ++wl.contacts;
@@ -235,107 +317,145 @@ void Simulation::compute_wall_forces() {
   }
 }
 
+namespace {
+
+/// Sum of v[lo, hi) in 8 fixed lanes (element k goes to lane (k - lo) mod 8), the lanes combined
+/// in order: a result that does not depend on vector width, alignment or thread count.
+double lane_sum(const double* __restrict v, std::int64_t lo, std::int64_t hi) {
+  double a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0, a6 = 0, a7 = 0;
+  std::int64_t k = lo;
+  for (; k + 8 <= hi; k += 8) {
+    a0 += v[k];
+    a1 += v[k + 1];
+    a2 += v[k + 2];
+    a3 += v[k + 3];
+    a4 += v[k + 4];
+    a5 += v[k + 5];
+    a6 += v[k + 6];
+    a7 += v[k + 7];
+  }
+  double tail = 0.0;
+  for (; k < hi; ++k) tail += v[k];
+  return ((((((((a0 + a1) + a2) + a3) + a4) + a5) + a6) + a7) + tail);
+}
+
+}  // namespace
+
 void Simulation::integrate() {
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
   block_scratch_.assign(nb, {0.0, 0.0, 0.0});
+  if (energy_scratch_.size() < 2 * n) energy_scratch_.resize(2 * n);
   const double dt = dt_;
   const double alpha = params_.local_damping;
   const Vec2 g = params_.gravity;
   const bool gravity = g.x != 0.0 || g.y != 0.0;
   const double grav_density = params_.density * std::numbers::pi;  // gravitational mass / R^2
-  const std::int32_t* i_start = pairs_.i_start.data();
-  const std::int32_t* j_start = pairs_.j_start.data();
-  const std::int32_t* j_index = pairs_.j_index.data();
-  const std::int32_t* p_start = wcon_.p_start.data();
-  const double* cfx = pairs_.fx.data();
-  const double* cfy = pairs_.fy.data();
-  const double* cti = pairs_.ti.data();
-  const double* ctj = pairs_.tj.data();
-  const double* wfx = wcon_.fx.data();
-  const double* wfy = wcon_.fy.data();
-  const double* wt = wcon_.t.data();
-  Particles& p = p_;
+  double* __restrict x = p_.x.data();
+  double* __restrict y = p_.y.data();
+  double* __restrict vx = p_.vx.data();
+  double* __restrict vy = p_.vy.data();
+  double* __restrict w = p_.w.data();
+  double* __restrict th = p_.theta.data();
+  double* __restrict fx = p_.fx.data();
+  double* __restrict fy = p_.fy.data();
+  const double* __restrict tq = p_.t.data();
+  const double* __restrict r = p_.r.data();
+  const double* __restrict inv_m = p_.inv_m.data();
+  const double* __restrict inv_i = p_.inv_i.data();
+  const double* __restrict xr = x_ref_.data();
+  const double* __restrict yr = y_ref_.data();
+  double* __restrict e_damp = energy_scratch_.data();
+  double* __restrict e_grav = energy_scratch_.data() + n;
+  if (dashpots_) {  // keep the old velocities for the dashpot work (collision tests only)
+    vx_old_ = p_.vx;
+    vy_old_ = p_.vy;
+    w_old_ = p_.w;
+  }
 #pragma omp parallel for schedule(static)
   for (std::int64_t b = 0; b < nb; ++b) {
     const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-    double e_damp = 0.0, e_grav = 0.0, v2max = 0.0;
+    double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
+#pragma omp simd reduction(max : d2max)
     for (std::int64_t q = lo; q < hi; ++q) {
-      double fx = 0.0, fy = 0.0, tq = 0.0;
-      for (std::int32_t k = i_start[q]; k < i_start[q + 1]; ++k) {
-        fx -= cfx[k];
-        fy -= cfy[k];
-        tq += cti[k];
-      }
-      for (std::int32_t s = j_start[q]; s < j_start[q + 1]; ++s) {
-        const std::int32_t k = j_index[s];
-        fx += cfx[k];
-        fy += cfy[k];
-        tq += ctj[k];
-      }
-      for (std::int32_t k = p_start[q]; k < p_start[q + 1]; ++k) {
-        fx += wfx[k];
-        fy += wfy[k];
-        tq += wt[k];
-      }
-      double gx = 0.0, gy = 0.0;
-      if (gravity) {
-        const double mg = grav_density * p.r[q] * p.r[q];
-        gx = mg * g.x;
-        gy = mg * g.y;
-        fx += gx;
-        fy += gy;
-      }
-      p.fx[q] = fx;
-      p.fy[q] = fy;
-      p.t[q] = tq;
-      const double vx0 = p.vx[q], vy0 = p.vy[q], w0 = p.w[q];
-      const double dfx = -alpha * std::fabs(fx) * sgn(vx0);
-      const double dfy = -alpha * std::fabs(fy) * sgn(vy0);
-      const double dtq = -alpha * std::fabs(tq) * sgn(w0);
-      const double vx1 = vx0 + (fx + dfx) * p.inv_m[q] * dt;
-      const double vy1 = vy0 + (fy + dfy) * p.inv_m[q] * dt;
-      const double w1 = w0 + (tq + dtq) * p.inv_i[q] * dt;
+      // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
+      const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
+      const double gx = mg * g.x, gy = mg * g.y;
+      const double fxq = fx[q] + gx, fyq = fy[q] + gy, tqq = tq[q];
+      fx[q] = fxq;
+      fy[q] = fyq;
+      const double vx0 = vx[q], vy0 = vy[q], w0 = w[q];
+      const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
+      const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
+      const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
+      const double vx1 = vx0 + (fxq + dfx) * inv_m[q] * dt;
+      const double vy1 = vy0 + (fyq + dfy) * inv_m[q] * dt;
+      const double w1 = w0 + (tqq + dtq) * inv_i[q] * dt;
+      vx[q] = vx1;
+      vy[q] = vy1;
+      w[q] = w1;
+      const double x1 = x[q] + vx1 * dt, y1 = y[q] + vy1 * dt;
+      x[q] = x1;
+      y[q] = y1;
+      th[q] += w1 * dt;
       // Work of the damping and gravity forces over the step with the mean velocity, which
       // makes the kinetic-energy balance of the centred scheme exact.
-      e_damp -= (dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-      e_grav += (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
-      p.vx[q] = vx1;
-      p.vy[q] = vy1;
-      p.w[q] = w1;
-      p.x[q] += vx1 * dt;
-      p.y[q] += vy1 * dt;
-      p.theta[q] += w1 * dt;
-      v2max = std::max(v2max, vx1 * vx1 + vy1 * vy1);
+      e_damp[q] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
+      e_grav[q] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
+      const double ddx = x1 - xr[q], ddy = y1 - yr[q];
+      const double dd = ddx * ddx + ddy * ddy;
+      d2max = d2max > dd ? d2max : dd;
     }
-    block_scratch_[b] = {e_damp, e_grav, v2max};
+    block_scratch_[b] = {lane_sum(e_damp, lo, hi), gravity ? lane_sum(e_grav, lo, hi) : 0.0, d2max};
   }
-  double v2max = 0.0;
   for (const auto& e : block_scratch_) {
     acc_.local_damping += e[0];
     acc_.gravity_work += e[1];
-    v2max = std::max(v2max, e[2]);
+    max_disp2_ = std::max(max_disp2_, e[2]);
   }
-  acc_.disp_bound += std::sqrt(v2max) * dt;
+  if (dashpots_) {
+    // Dashpot forces do work -F_d . v_mean dt on each particle (v_mean: the mean of the
+    // velocities before and after the update, recovered from the position change).
+    double e = 0.0;
+    for (std::size_t q = 0; q < n; ++q) {
+      e -= dash_fx_[q] * (p_.vx[q] + vx_old_[q]) * 0.5 * dt +
+           dash_fy_[q] * (p_.vy[q] + vy_old_[q]) * 0.5 * dt +
+           dash_t_[q] * (p_.w[q] + w_old_[q]) * 0.5 * dt;
+    }
+    acc_.dashpot += e;
+  }
 }
 
 void Simulation::step() {
   if (!(dt_ > 0.0)) throw std::logic_error("time step not set");
-  if (needs_rebuild()) rebuild_neighbors();
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point t0, t1, t2, t3;
+  if (timers_on_) t0 = Clock::now();
+  if (needs_rebuild())
+    rebuild_neighbors();
+  else if (needs_wall_rebuild())
+    rebuild_wall_list();
+  if (timers_on_) t1 = Clock::now();
   compute_pair_forces();
+  if (timers_on_) t2 = Clock::now();
   compute_wall_forces();
   for (auto& ctl : controllers_) ctl(*this);
+  if (timers_on_) t3 = Clock::now();
   integrate();
-  double wv2max = 0.0;
   for (auto& wl : walls_) {
     acc_.wall_work -= dot(wl.force, wl.velocity) * dt_;
     wl.a = wl.a + dt_ * wl.velocity;
     wl.b = wl.b + dt_ * wl.velocity;
-    wv2max = std::max(wv2max, norm2(wl.velocity));
   }
-  acc_.wall_disp_bound += std::sqrt(wv2max) * dt_;
   time_ += dt_;
   ++step_;
+  if (timers_on_) {
+    const auto t4 = Clock::now();
+    timers_[0] += std::chrono::duration<double>(t1 - t0).count();
+    timers_[1] += std::chrono::duration<double>(t2 - t1).count();
+    timers_[2] += std::chrono::duration<double>(t3 - t2).count();
+    timers_[3] += std::chrono::duration<double>(t4 - t3).count();
+  }
 }
 
 void Simulation::run(std::int64_t steps) {
@@ -389,12 +509,12 @@ double Simulation::unbalanced_force_ratio() const {
   for (std::size_t k = 0; k < p_.size(); ++k) fsum += std::hypot(p_.fx[k], p_.fy[k]);
   for (std::size_t k = 0; k < pairs_.size(); ++k) {
     if (pairs_.fn[k] <= 0.0) continue;
-    csum += std::hypot(pairs_.fx[k], pairs_.fy[k]);
+    csum += std::hypot(pairs_.fn[k], pairs_.fs[k]);
     ++nc;
   }
   for (std::size_t k = 0; k < wcon_.size(); ++k) {
     if (wcon_.fn[k] <= 0.0) continue;
-    csum += std::hypot(wcon_.fx[k], wcon_.fy[k]);
+    csum += std::hypot(wcon_.fn[k], wcon_.fs[k]);
     ++nc;
   }
   if (nc == 0 || p_.size() == 0) return 0.0;

@@ -2,16 +2,23 @@
 // The DEM engine: disks and walls, one time step at a time (SPEC sections 1-3).
 //
 // One step, in order:
-//   1. neighbour lists are rebuilt if some particle or wall may have moved by more than the skin
-//      allows (a conservative bound from the largest speed of every step);
-//   2. every candidate contact is evaluated independently (parallel, per-contact results);
-//   3. wall resultants are summed serially in contact order; controllers (servo) update the wall
-//      velocities from them;
-//   4. per particle, in parallel: gather the contact results in a fixed order, add gravity,
-//      apply local damping and the centred (leapfrog) update of PFC;
+//   1. the ball-ball list is rebuilt if some particle moved by more than half the skin since the
+//      last build; the ball-wall list (wider skin) if a particle and a wall together moved by
+//      more than its skin;
+//   2. ball-ball contacts are evaluated and their forces added to both particles, band by band;
+//   3. ball-wall contacts likewise (serially: they are few); the wall resultants are summed and the
+//      controllers (servo) set the wall velocities from them;
+//   4. per particle, in parallel: gravity, local damping and the centred (leapfrog) update of PFC;
 //   5. walls translate.
-// Reductions (energies, largest speed) are summed over fixed blocks of contacts or particles and
-// then over the blocks in order, so results are bitwise identical for any thread count.
+//
+// Race-free and deterministic by construction. Particles are kept in a spatial order and cut into
+// bands of B consecutive indices, B chosen at each rebuild (from the data, never from the thread
+// count) so that every contact joins a particle of band b (its i) to one of band b or b + 1.
+// Contacts are handed out by the band of their i: all even bands run in parallel, then all odd
+// bands. No two bands of a phase touch the same particle, and every particle receives its
+// contributions in an order fixed by the bands alone (contacts in list order, even phase first),
+// so no atomics are needed and 1, 2 or 4 threads give the same bits. Reductions (energies,
+// displacements) are summed per band or fixed block and then over blocks in order.
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -31,20 +38,20 @@ struct EngineParams {
   double local_damping = 0.7;   ///< alpha, Cundall's local damping coefficient [-]
   Vec2 gravity{0.0, 0.0};       ///< g [m/s^2]
   double mass_scale = 1.0;      ///< inertial mass multiplier (1: none; explicit, recorded option)
-  double skin_fraction = 0.2;   ///< Verlet skin as a fraction of the smallest radius [-]
+  double skin_fraction = 0.02;  ///< Verlet skin as a fraction of the smallest radius [-]
 };
 
 /// Cumulative energy terms [J per m thickness]. `kinetic` and `strain` are states; the others are
 /// accumulated from the start of the run.
 struct EnergyBudget {
-  double kinetic = 0.0;       ///< translational + rotational kinetic energy
-  double strain = 0.0;        ///< stored in normal, shear and rolling springs
-  double friction = 0.0;      ///< dissipated by Coulomb slip
-  double rolling = 0.0;       ///< dissipated by rolling slip
-  double local_damping = 0.0; ///< dissipated by local damping
-  double dashpot = 0.0;       ///< dissipated by viscous dashpots
-  double wall_work = 0.0;     ///< work done on the particles by the walls
-  double gravity_work = 0.0;  ///< work done on the particles by gravity
+  double kinetic = 0.0;        ///< translational + rotational kinetic energy
+  double strain = 0.0;         ///< stored in normal, shear and rolling springs
+  double friction = 0.0;       ///< dissipated by Coulomb slip
+  double rolling = 0.0;        ///< dissipated by rolling slip
+  double local_damping = 0.0;  ///< dissipated by local damping
+  double dashpot = 0.0;        ///< dissipated by viscous dashpots
+  double wall_work = 0.0;      ///< work done on the particles by the walls
+  double gravity_work = 0.0;   ///< work done on the particles by gravity
   double damping() const { return local_damping + dashpot; }
   double work() const { return wall_work + gravity_work; }
 };
@@ -83,6 +90,13 @@ class Simulation {
   std::int64_t neighbor_builds() const { return builds_; }
   double skin() const { return skin_; }
 
+  /// Particle band size B of the current neighbour list (see above).
+  std::size_t band_size() const { return band_; }
+  /// Wall-clock seconds spent per phase since construction (when enabled): rebuild, pairs,
+  /// walls (and controllers), integration.
+  void enable_timers(bool on) { timers_on_ = on; }
+  const std::array<double, 4>& timers() const { return timers_; }
+
   /// Call after changing radii, adding particles or changing the density: recomputes masses and
   /// rebuilds the neighbour lists before the next step.
   void particles_changed();
@@ -104,8 +118,6 @@ class Simulation {
   struct Accumulators {
     double friction = 0, rolling = 0, local_damping = 0, dashpot = 0, wall_work = 0,
            gravity_work = 0;
-    double disp_bound = 0;       ///< particle travel bound since the last neighbour build [m]
-    double wall_disp_bound = 0;  ///< wall travel bound since the last build [m]
   };
   Accumulators& accumulators() { return acc_; }
   PairContacts& mutable_pair_contacts() { return pairs_; }
@@ -120,7 +132,10 @@ class Simulation {
  private:
   void update_masses();
   bool needs_rebuild() const;
+  bool needs_wall_rebuild() const;
+  void rebuild_wall_list();
   void compute_pair_forces();
+  void pair_band(std::size_t band, std::array<double, 3>& energy);
   void compute_wall_forces();
   void integrate();
 
@@ -135,10 +150,24 @@ class Simulation {
   double time_ = 0.0;
   std::int64_t step_ = 0;
   std::int64_t builds_ = 0;
-  double skin_ = 0.0;
+  double skin_ = 0.0;       ///< Verlet skin of ball-ball candidates [m]
+  double wall_skin_ = 0.0;  ///< skin of ball-wall candidates [m]
   bool force_rebuild_ = true;
   Accumulators acc_;
+  std::size_t band_ = 1;
+  std::vector<double> x_ref_, y_ref_;  ///< positions at the last neighbour build
+  std::vector<Vec2> wall_ref_;         ///< wall end point `a` at the last build
+  double max_disp2_ = 0.0;             ///< largest squared particle displacement since the build
+  double wall_particle_disp_ = 0.0;    ///< particle travel bound since the wall build, before the
+                                       ///< last pair build [m]
+  std::int64_t builds_since_reorder_ = 0;
   std::vector<std::array<double, 3>> block_scratch_;
+  std::vector<double> energy_scratch_;              ///< per-particle energy increments of one step
+  bool dashpots_ = false;                           ///< viscous dashpots active this step
+  std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
+  std::vector<double> vx_old_, vy_old_, w_old_;     ///< velocities before the update (dashpots)
+  bool timers_on_ = false;
+  std::array<double, 4> timers_{};
 };
 
 }  // namespace gs

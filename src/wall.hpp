@@ -9,8 +9,8 @@ namespace gs {
 
 struct Wall {
   std::string name;
-  Vec2 a{}, b{};     ///< end points [m]
-  Vec2 velocity{};   ///< translation velocity [m/s]
+  Vec2 a{}, b{};    ///< end points [m]
+  Vec2 velocity{};  ///< translation velocity [m/s]
   // Filled by the engine every step:
   Vec2 force{};          ///< force the particles exert on the wall [N/m]
   int contacts = 0;      ///< touching ball-wall contacts

@@ -27,8 +27,10 @@ TEST(NeighborSearch, MatchesBruteForceOnPolydisperseRandomPackings) {
     double rmin, rmax, w, h, skin;
     std::size_t n;
   };
-  const Case cases[] = {{1e-4, 1e-4, 0.01, 0.01, 1e-5, 1500}, {0.875e-4, 1.75e-4, 0.01, 0.005, 2e-5, 2500},
-                        {0.335e-4, 2.5e-4, 0.01, 0.01, 5e-6, 3000}, {1e-4, 2e-4, 0.05, 0.002, 0.0, 800}};
+  const Case cases[] = {{1e-4, 1e-4, 0.01, 0.01, 1e-5, 1500},
+                        {0.875e-4, 1.75e-4, 0.01, 0.005, 2e-5, 2500},
+                        {0.335e-4, 2.5e-4, 0.01, 0.01, 5e-6, 3000},
+                        {1e-4, 2e-4, 0.05, 0.002, 0.0, 800}};
   unsigned seed = 1;
   for (const auto& c : cases) {
     const Particles p = random_disks(c.n, c.rmin, c.rmax, c.w, c.h, seed++);
@@ -82,16 +84,11 @@ TEST(ContactList, HistorySurvivesRebuildAndReorder) {
     ++checked;
   }
   EXPECT_GT(checked, 50u);
-  // Gather index: every contact appears once on each side.
-  std::size_t seen = 0;
-  for (std::size_t r = 0; r < q.size(); ++r) {
-    for (auto k = pc.i_start[r]; k < pc.i_start[r + 1]; ++k) ASSERT_EQ(pc.i[k], static_cast<std::int32_t>(r));
-    for (auto s = pc.j_start[r]; s < pc.j_start[r + 1]; ++s) {
-      ASSERT_EQ(pc.j[pc.j_index[s]], static_cast<std::int32_t>(r));
-      ++seen;
-    }
-  }
-  EXPECT_EQ(seen, pc.size());
+  // Band index: the contacts of particle r as i are [i_start[r], i_start[r+1]).
+  for (std::size_t r = 0; r < q.size(); ++r)
+    for (auto k = pc.i_start[r]; k < pc.i_start[r + 1]; ++k)
+      ASSERT_EQ(pc.i[k], static_cast<std::int32_t>(r));
+  EXPECT_EQ(pc.i_start.back(), static_cast<std::int32_t>(pc.size()));
 }
 
 }  // namespace

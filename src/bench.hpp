@@ -1,0 +1,25 @@
+#pragma once
+// `dem bench`: the standard workload of the engine, timed.
+// A dense packing of the fine sand (0.175-0.35 mm, uniform by mass, about 15,900 disks at 15 %
+// porosity) in the 45 x 20 mm shear box, consolidated to 150 kPa with the paper's contact
+// parameters and mu_r = 0.3, local damping 0.7; then the upper box shears at 0.005 m/s with the
+// servo holding the platen, at the automatic time step of a real case. The consolidated packing is
+// prepared once and cached (build/bench-cache/); every timed step is a full step (contacts, walls,
+// servo, neighbour updates, integration, energy bookkeeping).
+#include <string>
+
+namespace gs {
+
+struct BenchOptions {
+  int threads = 1;
+  long long steps = 4000;
+  long long warmup = 500;
+  std::string cache_dir;  ///< default: <folder of the executable>/bench-cache
+  std::string csv_path;   ///< default: <source>/results/bench/bench.csv
+  bool no_append = false;
+  std::string command_line;
+};
+
+int run_bench(const BenchOptions& opt);
+
+}  // namespace gs

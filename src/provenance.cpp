@@ -1,0 +1,45 @@
+#include "provenance.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include <omp.h>
+
+#include "version.hpp"
+
+namespace gs {
+
+nlohmann::json provenance(int threads, const std::string& command_line) {
+  char host[256] = {0};
+  gethostname(host, sizeof(host) - 1);
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char when[64];
+  std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return {{"program", "granshear"}, {"version", kVersion}, {"commit", kGitCommit},
+          {"threads", threads},     {"host", host},        {"started", when},
+          {"command", command_line}};
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot write");
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+int resolve_threads(int requested) {
+  if (requested > 0) return requested;
+  return omp_get_max_threads();
+}
+
+}  // namespace gs

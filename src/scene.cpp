@@ -1,0 +1,223 @@
+#include "scene.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "json_input.hpp"
+
+namespace gs {
+
+ContactParams parse_contact_params(JsonNode& n, const ContactParams& d) {
+  if (!n.is_object()) n.fail("expected an object");
+  ContactParams c;
+  c.normal_stiffness =
+      require_positive(n, "normal_stiffness", n.number_or("normal_stiffness", d.normal_stiffness));
+  c.shear_stiffness =
+      require_positive(n, "shear_stiffness", n.number_or("shear_stiffness", d.shear_stiffness));
+  c.friction = require_non_negative(n, "friction", n.number_or("friction", d.friction));
+  c.rolling_friction = require_non_negative(n, "rolling_friction",
+                                            n.number_or("rolling_friction", d.rolling_friction));
+  c.normal_damping =
+      require_non_negative(n, "normal_damping", n.number_or("normal_damping", d.normal_damping));
+  c.shear_damping =
+      require_non_negative(n, "shear_damping", n.number_or("shear_damping", d.shear_damping));
+  n.finish();
+  return c;
+}
+
+nlohmann::json contact_params_json(const ContactParams& c) {
+  return {{"normal_stiffness", c.normal_stiffness},
+          {"shear_stiffness", c.shear_stiffness},
+          {"friction", c.friction},
+          {"rolling_friction", c.rolling_friction},
+          {"normal_damping", c.normal_damping},
+          {"shear_damping", c.shear_damping}};
+}
+
+Particles load_particles_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot open particle file", path));
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(fmt::format("{}: empty particle file", path));
+  std::map<std::string, int> col;
+  {
+    std::stringstream ss(line);
+    std::string name;
+    int k = 0;
+    while (std::getline(ss, name, ',')) {
+      while (!name.empty() && (name.back() == '\r' || name.back() == ' ')) name.pop_back();
+      while (!name.empty() && name.front() == ' ') name.erase(name.begin());
+      if (name != "x" && name != "y" && name != "r" && name != "vx" && name != "vy" &&
+          name != "omega")
+        throw InputError(fmt::format(
+            "{}: line 1: unknown column \"{}\" (expected x,y,r[,vx,vy,omega])", path, name));
+      col[name] = k++;
+    }
+  }
+  for (const char* req : {"x", "y", "r"})
+    if (!col.count(req))
+      throw InputError(fmt::format("{}: line 1: missing column \"{}\"", path, req));
+  Particles p;
+  std::size_t lineno = 1;
+  std::vector<double> v;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty() || line == "\r") continue;
+    v.clear();
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) {
+      char* end = nullptr;
+      const double val = std::strtod(cell.c_str(), &end);
+      if (end == cell.c_str() || !std::isfinite(val))
+        throw InputError(fmt::format("{}: line {}: not a number: \"{}\"", path, lineno, cell));
+      v.push_back(val);
+    }
+    if (v.size() != col.size())
+      throw InputError(fmt::format("{}: line {}: expected {} values, got {}", path, lineno,
+                                   col.size(), v.size()));
+    const auto get = [&](const char* k) { return col.count(k) ? v[col[k]] : 0.0; };
+    if (!(get("r") > 0.0))
+      throw InputError(fmt::format("{}: line {}: radius must be > 0", path, lineno));
+    p.push_back(get("x"), get("y"), get("r"), get("vx"), get("vy"), get("omega"));
+  }
+  if (p.size() == 0) throw InputError(fmt::format("{}: no particles", path));
+  return p;
+}
+
+Scene parse_scene(const nlohmann::json& doc, const std::string& file) {
+  JsonNode root(doc, file);
+  if (!root.is_object()) root.fail("a scene must be a JSON object");
+  Scene s;
+  root.accept("description");
+  s.engine.density = require_positive(root, "density", root.number_or("density", 2670.0));
+  if (root.has("contact")) {
+    JsonNode c = root.child("contact");
+    if (!c.is_object()) c.fail("expected an object with ball_ball and ball_wall");
+    if (c.has("ball_ball")) {
+      JsonNode bb = c.child("ball_ball");
+      s.engine.contact.ball_ball = parse_contact_params(bb, s.engine.contact.ball_ball);
+    }
+    if (c.has("ball_wall")) {
+      JsonNode bw = c.child("ball_wall");
+      s.engine.contact.ball_wall = parse_contact_params(bw, s.engine.contact.ball_wall);
+    }
+    c.finish();
+  }
+  s.engine.local_damping = root.number_or("local_damping", 0.7);
+  if (!(s.engine.local_damping >= 0.0 && s.engine.local_damping < 1.0))
+    root.child("local_damping").fail("must be in [0, 1)");
+  s.engine.gravity = root.vec2_or("gravity", {0.0, 0.0});
+  s.engine.mass_scale = require_positive(root, "mass_scale", root.number_or("mass_scale", 1.0));
+  s.engine.skin_fraction = require_non_negative(
+      root, "skin_fraction", root.number_or("skin_fraction", s.engine.skin_fraction));
+
+  if (root.has("timestep")) {
+    JsonNode ts = root.child("timestep");
+    if (!ts.is_object()) ts.fail("expected {\"safety\": s} or {\"fixed\": dt}");
+    if (ts.has("safety") == ts.has("fixed")) ts.fail("give exactly one of \"safety\" or \"fixed\"");
+    if (ts.has("safety")) {
+      s.timestep.automatic = true;
+      s.timestep.safety = ts.number("safety");
+      if (!(s.timestep.safety > 0.0 && s.timestep.safety <= 1.0))
+        ts.child("safety").fail("must be in (0, 1]");
+    } else {
+      s.timestep.automatic = false;
+      s.timestep.fixed = require_positive(ts, "fixed", ts.number("fixed"));
+    }
+    ts.finish();
+  }
+
+  if (root.has("walls")) {
+    JsonNode ws = root.child("walls");
+    if (!ws.is_array()) ws.fail("expected an array of walls");
+    for (std::size_t k = 0; k < ws.size(); ++k) {
+      JsonNode wn = ws.at(k);
+      if (!wn.is_object()) wn.fail("expected an object");
+      Wall w;
+      w.name = wn.string_or("name", fmt::format("wall{}", k));
+      w.a = wn.child("from").as_vec2();
+      w.b = wn.child("to").as_vec2();
+      w.velocity = wn.vec2_or("velocity", {0.0, 0.0});
+      if (norm2(w.b - w.a) == 0.0) wn.fail("the wall's end points coincide");
+      wn.finish();
+      s.walls.push_back(w);
+    }
+  }
+
+  JsonNode pn = root.child("particles");
+  if (pn.is_string()) {
+    std::filesystem::path csv = pn.as_string();
+    if (csv.is_relative()) csv = std::filesystem::path(file).parent_path() / csv;
+    s.particles_file = csv.string();
+    try {
+      s.particles = load_particles_csv(s.particles_file);
+    } catch (const InputError& e) {
+      pn.fail(e.what());
+    }
+  } else if (pn.is_array()) {
+    if (pn.size() == 0) pn.fail("no particles");
+    for (std::size_t k = 0; k < pn.size(); ++k) {
+      JsonNode q = pn.at(k);
+      if (!q.is_object()) q.fail("expected an object");
+      const Vec2 x = q.child("position").as_vec2();
+      const double r = require_positive(q, "radius", q.number("radius"));
+      const Vec2 v = q.vec2_or("velocity", {0.0, 0.0});
+      const double w = q.number_or("angular_velocity", 0.0);
+      q.finish();
+      s.particles.push_back(x.x, x.y, r, v.x, v.y, w);
+    }
+  } else {
+    pn.fail("expected an array of particles or the name of a CSV file");
+  }
+
+  s.duration = require_positive(root, "duration", root.number("duration"));
+  s.output_interval = require_positive(root, "output_interval", root.number("output_interval"));
+  root.finish();
+  return s;
+}
+
+Scene load_scene(const std::string& path) {
+  return parse_scene(load_json_file(path), path);
+}
+
+nlohmann::json resolved_scene_json(const Scene& s) {
+  nlohmann::json j;
+  j["density"] = s.engine.density;
+  j["contact"] = {{"ball_ball", contact_params_json(s.engine.contact.ball_ball)},
+                  {"ball_wall", contact_params_json(s.engine.contact.ball_wall)}};
+  j["local_damping"] = s.engine.local_damping;
+  j["gravity"] = {s.engine.gravity.x, s.engine.gravity.y};
+  j["mass_scale"] = s.engine.mass_scale;
+  j["skin_fraction"] = s.engine.skin_fraction;
+  if (s.timestep.automatic)
+    j["timestep"] = {{"safety", s.timestep.safety}};
+  else
+    j["timestep"] = {{"fixed", s.timestep.fixed}};
+  j["walls"] = nlohmann::json::array();
+  for (const auto& w : s.walls)
+    j["walls"].push_back({{"name", w.name},
+                          {"from", {w.a.x, w.a.y}},
+                          {"to", {w.b.x, w.b.y}},
+                          {"velocity", {w.velocity.x, w.velocity.y}}});
+  if (!s.particles_file.empty()) {
+    j["particles"] = s.particles_file;
+  } else {
+    j["particles"] = nlohmann::json::array();
+    for (std::size_t k = 0; k < s.particles.size(); ++k)
+      j["particles"].push_back({{"position", {s.particles.x[k], s.particles.y[k]}},
+                                {"radius", s.particles.r[k]},
+                                {"velocity", {s.particles.vx[k], s.particles.vy[k]}},
+                                {"angular_velocity", s.particles.w[k]}});
+  }
+  j["duration"] = s.duration;
+  j["output_interval"] = s.output_interval;
+  return j;
+}
+
+}  // namespace gs

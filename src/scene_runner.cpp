@@ -1,0 +1,102 @@
+#include "scene_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+
+#include <fmt/format.h>
+
+#include "progress.hpp"
+#include "provenance.hpp"
+#include "snapshot.hpp"
+
+namespace gs {
+namespace {
+
+struct CsvOut {
+  std::FILE* f = nullptr;
+  std::string path;
+  CsvOut(const std::string& p, const char* header) : path(p) {
+    f = std::fopen(p.c_str(), "w");
+    if (!f) throw std::runtime_error(p + ": cannot write");
+    std::fputs(header, f);
+  }
+  ~CsvOut() {
+    if (f) std::fclose(f);
+  }
+  void close() {
+    if (f && std::fclose(f) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
+    f = nullptr;
+  }
+};
+
+void write_outputs(const Simulation& sim, CsvOut& pcsv, CsvOut& wcsv, CsvOut& ecsv) {
+  const Particles& p = sim.particles();
+  std::vector<std::size_t> order(p.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](auto a, auto b) { return p.id[a] < p.id[b]; });
+  const double t = sim.time();
+  for (std::size_t q : order)
+    fmt::print(pcsv.f, "{:.9g},{},{:.12g},{:.12g},{:.9g},{:.9g},{:.9g},{:.9g}\n", t, p.id[q],
+               p.x[q], p.y[q], p.vx[q], p.vy[q], p.w[q], p.theta[q]);
+  for (const auto& w : sim.walls())
+    fmt::print(wcsv.f, "{:.9g},{},{:.9g},{:.9g}\n", t, w.name, w.force.x, w.force.y);
+  const EnergyBudget e = sim.energy();
+  fmt::print(ecsv.f, "{:.9g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g},{:.12g}\n", t, e.kinetic,
+             e.strain, e.friction, e.rolling, e.damping(), e.work());
+}
+
+}  // namespace
+
+SceneRunSummary run_scene(const Scene& scene, const SceneRunOptions& opt) {
+  namespace fs = std::filesystem;
+  const auto t0 = std::chrono::steady_clock::now();
+  Simulation sim(scene.engine, scene.particles, scene.walls);
+  const double dt = scene.timestep.automatic ? scene.timestep.safety * sim.critical_time_step()
+                                             : scene.timestep.fixed;
+  sim.set_time_step(dt);
+  const auto nsteps = static_cast<std::int64_t>(std::ceil(scene.duration / dt - 1e-9));
+  const std::int64_t every = std::max<std::int64_t>(1, std::llround(scene.output_interval / dt));
+
+  fs::create_directories(opt.out_dir);
+  const fs::path dir(opt.out_dir);
+  nlohmann::json resolved = resolved_scene_json(scene);
+  resolved["resolved"] = {{"dt", dt},
+                          {"critical_time_step", sim.critical_time_step()},
+                          {"steps", nsteps},
+                          {"output_every_steps", every},
+                          {"skin", sim.skin()}};
+  write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
+  write_file_atomic((dir / "provenance.json").string(),
+                    provenance(resolve_threads(opt.threads), opt.command_line).dump(2) + "\n");
+
+  CsvOut pcsv((dir / "particles.csv").string(), "t,id,x,y,vx,vy,omega,theta\n");
+  CsvOut wcsv((dir / "walls.csv").string(), "t,wall,fx,fy\n");
+  CsvOut ecsv((dir / "energy.csv").string(), "t,kinetic,strain,friction,rolling,damping,work\n");
+  // State at t = 0 (contacts evaluated at the first step).
+  write_outputs(sim, pcsv, wcsv, ecsv);
+  Progress progress(opt.progress);
+  for (std::int64_t s = 1; s <= nsteps; ++s) {
+    sim.step();
+    if (s % every == 0 || s == nsteps) write_outputs(sim, pcsv, wcsv, ecsv);
+    if ((s & 255) == 0)
+      progress.update("simulate", static_cast<double>(s) / static_cast<double>(nsteps), s,
+                      fmt::format("t = {:.4g} s", sim.time()));
+  }
+  pcsv.close();
+  wcsv.close();
+  ecsv.close();
+  write_snapshot((dir / "final").string(), sim, "final");
+  SceneRunSummary sum;
+  sum.dt = dt;
+  sum.steps = nsteps;
+  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  progress.finish(fmt::format("simulate: {} steps of {:.3g} s, {} particles, output in {}", nsteps,
+                              dt, sim.particles().size(), opt.out_dir));
+  return sum;
+}
+
+}  // namespace gs
