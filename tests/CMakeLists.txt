@@ -1,8 +1,30 @@
+# Every tests/test_<name>.cpp is a GoogleTest binary; its ctest label (tier) is `unit` unless
+# listed here. Tiers: unit (fast, no physics), physics (exact reference cases), regression
+# (determinism, resume, whole cases), validation (opt-in, long).
 include(GoogleTest)
-function(granshear_test name label)
-  add_executable(${name} ${name}.cpp)
+set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_direct_shear=regression
+                         test_study=regression)
+file(GLOB GRANSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${GRANSHEAR_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  set(label unit)
+  foreach(entry ${GRANSHEAR_TEST_TIERS})
+    if(entry MATCHES "^${name}=(.*)$")
+      set(label ${CMAKE_MATCH_1})
+    endif()
+  endforeach()
+  add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE granshear_core GTest::gtest_main granshear_warnings)
+  target_compile_definitions(${name} PRIVATE GRANSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                             GRANSHEAR_DEM_EXE="$<TARGET_FILE:dem>")
+  add_dependencies(${name} dem)
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
-endfunction()
-granshear_test(test_neighbor unit)
-granshear_test(test_physics physics)
+endforeach()
+
+# Command-line tests (shell scripts driving build/dem), one ctest each.
+file(GLOB GRANSHEAR_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
+foreach(script ${GRANSHEAR_CLI_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:dem> ${CMAKE_SOURCE_DIR})
+  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 300)
+endforeach()
