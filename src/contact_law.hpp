@@ -47,6 +47,7 @@ struct ContactResult {
 /// Precomputed per-family constants so the kernel does no divisions that can be hoisted.
 struct ContactConstants {
   double kn = 0.0, ks = 0.0, mu = 0.0, mur = 0.0;
+  double half_inv_ks = 0.0;  ///< 1 / (2 k_s): energies without a division in the kernel
   double two_beta_n = 0.0, two_beta_s = 0.0;
   bool dashpots = false;
   bool rolling = false;
@@ -57,6 +58,7 @@ struct ContactConstants {
     c.ks = p.shear_stiffness;
     c.mu = p.friction;
     c.mur = p.rolling_friction;
+    c.half_inv_ks = 0.5 / p.shear_stiffness;
     c.two_beta_n = 2.0 * p.normal_damping;
     c.two_beta_s = 2.0 * p.shear_damping;
     c.dashpots = p.normal_damping > 0.0 || p.shear_damping > 0.0;
@@ -72,11 +74,12 @@ inline double clamp_abs(double x, double m) {
 
 /// Evaluates a contact that is touching (delta >= 0, dist > 0) and updates its history.
 ///   n: unit normal i->j; delta: overlap [m]; dv: v_j - v_i [m/s]; wi, wj: angular velocities
-///   [rad/s]; ri, rj: lever arms (0 for a wall); rbar: rolling radius; m_eff: effective mass [kg/m]
+///   [rad/s]; ri, rj: lever arms (0 for a wall); rbar: rolling radius Rbar [m]; inv_rbar2: 1/Rbar^2
+///   (precomputed: the kernel then needs a single division); m_eff: effective mass [kg/m]
 ///   (only for dashpots); dt: time step [s].
 inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double delta, Vec2 dv,
                                       double wi, double wj, double ri, double rj, double rbar,
-                                      double m_eff, double dt, ContactHistory& h) {
+                                      double inv_rbar2, double m_eff, double dt, ContactHistory& h) {
   // Written without data-dependent branches (caps by min/max, energies by masks): the sign of the
   // relative motion changes from contact to contact and mispredicted branches would dominate.
   ContactResult out;
@@ -93,7 +96,7 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
   const double fs = clamp_abs(fs_trial, fs_max);
   const bool sliding = fs != fs_trial;
   // Slip dissipation: work done on the spring minus its stored-energy change.
-  const double e_slip = -0.5 * (fs_old + fs) * du - (fs * fs - fs_old * fs_old) / (2.0 * c.ks);
+  const double e_slip = -0.5 * (fs_old + fs) * du - (fs * fs - fs_old * fs_old) * c.half_inv_ks;
   out.slip_energy = sliding ? e_slip : 0.0;
   h.shear_force = fs;
 
@@ -106,7 +109,7 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
     const double m_trial = m_old - kr * dtheta;
     const double m_max = c.mur * rbar * fn;
     m = clamp_abs(m_trial, m_max);
-    const double e_roll = -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) / (2.0 * kr);
+    const double e_roll = -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) * c.half_inv_ks * inv_rbar2;
     out.rolling_energy = m != m_trial ? e_roll : 0.0;
     h.moment = m;
   }

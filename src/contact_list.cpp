@@ -73,6 +73,15 @@ void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_
   index(num_particles);
 }
 
+void PairContacts::update_radii(const std::vector<double>& r) {
+  rbar.resize(i.size());
+  inv_rbar2.resize(i.size());
+  for (std::size_t k = 0; k < i.size(); ++k) {
+    rbar[k] = r[i[k]] * r[j[k]] / (r[i[k]] + r[j[k]]);
+    inv_rbar2[k] = 1.0 / (rbar[k] * rbar[k]);
+  }
+}
+
 std::size_t PairContacts::touching() const {
   return static_cast<std::size_t>(
       std::count_if(fn.begin(), fn.end(), [](double f) { return f > 0.0; }));

@@ -17,6 +17,9 @@ struct PairContacts {
   std::vector<std::int32_t> i, j;     ///< particle indices, i < j, sorted
   std::vector<double> fs, moment;     ///< history: shear force [N/m], rolling moment [N m/m]
   std::vector<double> fn;             ///< normal spring force of the last step (0: not touching)
+  // Derived from the radii at each rebuild (radii only change with a rebuild):
+  std::vector<double> rbar;       ///< rolling radius R_i R_j / (R_i + R_j) [m]
+  std::vector<double> inv_rbar2;  ///< 1 / rbar^2 [1/m^2]
   std::vector<std::int32_t> i_start;  ///< contacts with i == p: [i_start[p], i_start[p+1])
 
   std::size_t size() const { return i.size(); }
@@ -26,6 +29,9 @@ struct PairContacts {
 
   /// Renames particles after a reorder (old_to_new[old] = new) and restores the (i, j) order.
   void remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles);
+
+  /// Recomputes rbar and inv_rbar2 from the particle radii.
+  void update_radii(const std::vector<double>& r);
 
   /// Number of pairs touching in the last step.
   std::size_t touching() const;

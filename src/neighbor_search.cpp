@@ -152,13 +152,16 @@ std::vector<std::int32_t> spatial_order(const Particles& p, double cell) {
   std::iota(perm.begin(), perm.end(), 0);
   if (n == 0) return perm;
   const Grid g = build_grid(p, cell);
-  // Cells are visited row by row; within a cell, by ascending old index. Boustrophedon rows keep
-  // the end of one row next to the start of the next.
+  // Lines of cells across the short side of the domain, visited one after the other along the
+  // long side, each in the same direction (raster, not boustrophedon): contacting particles are
+  // then at most about one line of cells apart in the order, which keeps the engine's bands
+  // narrow and the particles a contact loop touches within a small window of memory.
   std::size_t k = 0;
-  for (int gy = 0; gy < g.ny; ++gy) {
-    for (int s = 0; s < g.nx; ++s) {
-      const int gx = (gy % 2 == 0) ? s : g.nx - 1 - s;
-      const int c = gy * g.nx + gx;
+  const bool columns = g.nx >= g.ny;
+  const int lines = columns ? g.nx : g.ny, along = columns ? g.ny : g.nx;
+  for (int a = 0; a < lines; ++a) {
+    for (int b = 0; b < along; ++b) {
+      const int c = columns ? b * g.nx + a : a * g.nx + b;
       for (std::int32_t q = g.start[c]; q < g.start[c + 1]; ++q) perm[k++] = g.items[q];
     }
   }

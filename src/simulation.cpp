@@ -145,6 +145,7 @@ void Simulation::rebuild_neighbors() {
     }
   }
   pairs_.rebuild(find_pair_candidates(p_, skin_), n);
+  pairs_.update_radii(p_.r);
   // Band size: every contact (i, j) must have j < (band(i) + 2) B, i.e. j - i < B suffices.
   std::int32_t gap = 0;
   for (std::size_t k = 0; k < pairs_.size(); ++k) gap = std::max(gap, pairs_.j[k] - pairs_.i[k]);
@@ -184,7 +185,9 @@ void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
   double* __restrict dx_ = dash_fx_.data();
   double* __restrict dy_ = dash_fy_.data();
   double* __restrict dtq = dash_t_.data();
-  const double half_inv_ks = 0.5 / c.ks;
+  const double* __restrict rbar = pairs_.rbar.data();
+  const double* __restrict inv_rbar2 = pairs_.inv_rbar2.data();
+  const double half_inv_ks = c.half_inv_ks;
   double e_slip = 0.0, e_roll = 0.0;
   for (std::int32_t k = c_lo; k < c_hi; ++k) {
     const std::int32_t i = ci[k], j = cj[k];
@@ -196,10 +199,7 @@ void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
       // springs of a contact that just opened is lost to friction.
       const double f0 = fs[k], m0 = mom[k];
       e_slip += f0 * f0 * half_inv_ks;
-      if (m0 != 0.0) {
-        const double rb = r[i] * r[j] / rsum;
-        e_roll += m0 * m0 * half_inv_ks / (rb * rb);
-      }
+      e_roll += m0 * m0 * half_inv_ks * inv_rbar2[k];
       fs[k] = 0.0;
       mom[k] = 0.0;
       fn[k] = 0.0;
@@ -208,12 +208,11 @@ void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
     const double dist = std::sqrt(d2);
     const double inv = 1.0 / dist;
     const Vec2 nrm{dx * inv, dy * inv};
-    const double rbar = r[i] * r[j] / rsum;
     const double m_eff = c.dashpots ? 1.0 / (inv_m[i] + inv_m[j]) : 0.0;
     ContactHistory h{fs[k], mom[k]};
     const ContactResult res =
         evaluate_contact(c, nrm, rsum - dist, Vec2{vx[j] - vx[i], vy[j] - vy[i]}, w[i], w[j], r[i],
-                         r[j], rbar, m_eff, dt, h);
+                         r[j], rbar[k], inv_rbar2[k], m_eff, dt, h);
     fs[k] = h.shear_force;
     mom[k] = h.moment;
     fn[k] = res.normal_force;
@@ -293,7 +292,7 @@ void Simulation::compute_wall_forces() {
     ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
     const double m_eff = 1.0 / p_.inv_m[q];
     const ContactResult res = evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0,
-                                               p_.w[q], 0.0, rq, rq, m_eff, dt, h);
+                                               p_.w[q], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
     wcon_.fs[k] = h.shear_force;
     wcon_.moment[k] = h.moment;
     wcon_.fn[k] = res.normal_force;
