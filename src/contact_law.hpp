@@ -79,7 +79,8 @@ inline double clamp_abs(double x, double m) {
 ///   (only for dashpots); dt: time step [s].
 inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double delta, Vec2 dv,
                                       double wi, double wj, double ri, double rj, double rbar,
-                                      double inv_rbar2, double m_eff, double dt, ContactHistory& h) {
+                                      double inv_rbar2, double m_eff, double dt,
+                                      ContactHistory& h) {
   // Written without data-dependent branches (caps by min/max, energies by masks): the sign of the
   // relative motion changes from contact to contact and mispredicted branches would dominate.
   ContactResult out;
@@ -109,7 +110,8 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
     const double m_trial = m_old - kr * dtheta;
     const double m_max = c.mur * rbar * fn;
     m = clamp_abs(m_trial, m_max);
-    const double e_roll = -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) * c.half_inv_ks * inv_rbar2;
+    const double e_roll =
+        -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) * c.half_inv_ks * inv_rbar2;
     out.rolling_energy = m != m_trial ? e_roll : 0.0;
     h.moment = m;
   }

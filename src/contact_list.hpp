@@ -14,12 +14,12 @@
 namespace gs {
 
 struct PairContacts {
-  std::vector<std::int32_t> i, j;     ///< particle indices, i < j, sorted
-  std::vector<double> fs, moment;     ///< history: shear force [N/m], rolling moment [N m/m]
-  std::vector<double> fn;             ///< normal spring force of the last step (0: not touching)
+  std::vector<std::int32_t> i, j;  ///< particle indices, i < j, sorted
+  std::vector<double> fs, moment;  ///< history: shear force [N/m], rolling moment [N m/m]
+  std::vector<double> fn;          ///< normal spring force of the last step (0: not touching)
   // Derived from the radii at each rebuild (radii only change with a rebuild):
-  std::vector<double> rbar;       ///< rolling radius R_i R_j / (R_i + R_j) [m]
-  std::vector<double> inv_rbar2;  ///< 1 / rbar^2 [1/m^2]
+  std::vector<double> rbar;           ///< rolling radius R_i R_j / (R_i + R_j) [m]
+  std::vector<double> inv_rbar2;      ///< 1 / rbar^2 [1/m^2]
   std::vector<std::int32_t> i_start;  ///< contacts with i == p: [i_start[p], i_start[p+1])
 
   std::size_t size() const { return i.size(); }

@@ -9,6 +9,8 @@
 #include <CLI/CLI.hpp>
 
 #include "bench.hpp"
+#include "case_config.hpp"
+#include "direct_shear.hpp"
 #include "json_input.hpp"
 #include "scene.hpp"
 #include "scene_runner.hpp"
@@ -41,6 +43,30 @@ int run_simulate(const SimulateOptions& o, const std::string& cmdline) {
   return 0;
 }
 
+struct RunOptions {
+  std::string case_file;
+  std::string out;
+  int threads = 0;
+  bool quiet = false;
+};
+
+int run_case(const RunOptions& o, const std::string& cmdline) {
+  const gs::CaseConfig c = gs::load_case(o.case_file);  // validates before anything is written
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+  gs::CaseRunOptions ro;
+  ro.out_dir = o.out;
+  ro.threads = o.threads;
+  ro.progress = !o.quiet;
+  ro.command_line = cmdline;
+  try {
+    gs::run_direct_shear(c, ro);
+  } catch (const gs::UnphysicalState& e) {
+    std::cerr << "error: unphysical state: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -57,6 +83,15 @@ int main(int argc, char** argv) {
   s->add_option("--threads", sim.threads, "OpenMP threads (default: all cores)")
       ->check(CLI::PositiveNumber);
   s->add_flag("--quiet", sim.quiet, "No progress output");
+
+  RunOptions run;
+  auto* r =
+      app.add_subcommand("run", "Run one direct shear case (JSON) from an empty box to the end");
+  r->add_option("case", run.case_file, "Case file (JSON), see docs/case-format.md")->required();
+  r->add_option("--out", run.out, "Output folder (created)")->required();
+  r->add_option("--threads", run.threads, "OpenMP threads (default: all cores)")
+      ->check(CLI::PositiveNumber);
+  r->add_flag("--quiet", run.quiet, "No progress output");
 
   gs::BenchOptions bench;
   auto* b =
@@ -76,6 +111,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*s) return run_simulate(sim, cmdline);
+    if (*r) return run_case(run, cmdline);
     if (*b) {
       bench.command_line = cmdline;
       return gs::run_bench(bench);

@@ -173,11 +173,24 @@ double cap_strip_area(double r, double a, double b, double h) {
   return std::max(0.0, g(hi) - g(lo));
 }
 
-/// Circular segment of a disk of radius r cut by a line at signed distance h from its centre:
-/// the part beyond the line, r^2 acos(h / r) - h sqrt(r^2 - h^2) (h < 0: more than half).
-double segment_area(double r, double h) {
-  const double c = std::clamp(h / r, -1.0, 1.0);
-  return r * r * std::acos(c) - h * std::sqrt(std::max(0.0, (r - h) * (r + h)));
+/// x - sin x, accurate to rounding also for small x (Taylor series below 1, 8 terms: the first
+/// term left out is x^19 / 19! < 1e-16 of the sum).
+double x_minus_sin(double x) {
+  if (x >= 1.0) return x - std::sin(x);
+  const double x2 = x * x;
+  double t = 1.0;
+  // x^3/3! (1 - x^2/(4*5) (1 - x^2/(6*7) (1 - ...))), innermost factor first.
+  for (int k = 17; k >= 5; k -= 2) t = 1.0 - x2 / static_cast<double>((k - 1) * k) * t;
+  return x * x2 / 6.0 * t;
+}
+
+/// Circular segment of a disk of radius r of sagitta g = r - h in [0, 2r] (h: signed distance of
+/// the chord from the centre): r^2 (2 th - sin 2 th) / 2 with half angle th = 2 asin(sqrt(g/2r)).
+/// Written from g so that a thin segment (g << r, a contact overlap) keeps its relative accuracy
+/// instead of cancelling in r^2 acos(h/r) - h sqrt(r^2 - h^2).
+double segment_area(double r, double g) {
+  const double th = 2.0 * std::asin(std::sqrt(std::clamp(0.5 * g / r, 0.0, 1.0)));
+  return 0.5 * r * r * x_minus_sin(2.0 * th);
 }
 
 Fabric fabric_of(const std::vector<ContactGeometry>& contacts) {
@@ -200,8 +213,8 @@ void accumulate_cell_areas(const Particles& p, const std::vector<double>& ex,
     const auto [r0, r1] = cell_range(ey, y - r, y + r);
     for (int row = r0; row <= r1; ++row) {
       for (int col = c0; col <= c1; ++col) {
-        solid[static_cast<std::size_t>(row) * nx + col] += disk_rectangle_intersection_area(
-            {x, y}, r, ex[col], ey[row], ex[col + 1], ey[row + 1]);
+        solid[static_cast<std::size_t>(row) * nx + col] +=
+            disk_rectangle_intersection_area({x, y}, r, ex[col], ey[row], ex[col + 1], ey[row + 1]);
       }
     }
   }
@@ -294,9 +307,14 @@ double disk_disk_intersection_area(Vec2 c1, double r1, Vec2 c2, double r2) {
     const double r = std::min(r1, r2);
     return kPi * r * r;
   }
-  // The lens is two circular segments cut by the radical line, at h1 from c1 and d - h1 from c2.
-  const double h1 = (d * d + (r1 - r2) * (r1 + r2)) / (2.0 * d);
-  return segment_area(r1, h1) + segment_area(r2, d - h1);
+  // The lens is two circular segments cut by the radical line; their sagittas are
+  // g1 = r1 - h1 = delta (d + r2 - r1) / 2d and g2 = delta (d + r1 - r2) / 2d (g1 + g2 = delta),
+  // with delta = r1 + r2 - d the overlap and h1 = (d^2 + r1^2 - r2^2) / 2d the distance of the
+  // radical line from c1: no difference of nearly equal numbers for a small overlap.
+  const double delta = (r1 + r2) - d;
+  const double g1 = delta * (d + (r2 - r1)) / (2.0 * d);
+  const double g2 = delta * (d + (r1 - r2)) / (2.0 * d);
+  return segment_area(r1, g1) + segment_area(r2, g2);
 }
 
 double disk_rectangle_intersection_area(Vec2 c, double r, double x0, double y0, double x1,

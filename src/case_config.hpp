@@ -1,0 +1,56 @@
+#pragma once
+// A direct shear case (`dem run CASE.json`): the specimen, the box, the contact parameters and the
+// protocol, with the paper's values (Table 1, SPEC sections 5-6) as defaults. SI units in the file
+// (m, Pa, m/s, kg/m^3); gradation diameters in mm. Strict parsing: unknown keys, wrong types and
+// impossible values are errors naming the file and JSON path. See docs/case-format.md.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "shear_box.hpp"
+#include "simulation.hpp"
+#include "specimen.hpp"
+
+namespace gs {
+
+struct ConsolidationParams {
+  double stress_tolerance = 0.01;      ///< |sigma / sigma_target - 1| to end the stage [-]
+  double equilibrium_ratio = 1e-3;     ///< unbalanced-force ratio to end the stage [-]
+  std::int64_t check_interval = 1000;  ///< steps between checks
+  std::int64_t min_steps = 20000;      ///< never shorter
+  std::int64_t max_steps = 3000000;    ///< give up (recorded) after this many steps
+  int consecutive_checks = 3;          ///< checks in a row that must pass
+};
+
+struct OutputParams {
+  double interval = 1e-5;                ///< shear displacement between time-series rows [m]
+  int circle_rows = 3, circle_cols = 9;  ///< measurement circle grid [-]
+  int map_nx = 90, map_ny = 40;          ///< porosity map cells [-]
+  int profile_bins = 40;                 ///< porosity profile strips [-]
+  double shear_band_half_width = 0.002;  ///< half width of the band around the shear plane [m]
+};
+
+struct CaseConfig {
+  std::string name = "case";      ///< case id (file name stem by default)
+  std::string sample = "sample";  ///< sample name
+  SpecimenParams specimen{};      ///< gradation, porosity, seed, preparation
+  ShearBoxGeometry box{};
+  EngineParams engine{};              ///< density, contact parameters, local damping, mass scale
+  double normal_stress = 150e3;       ///< sigma_n [Pa]
+  double shear_speed = 0.005;         ///< upper box speed [m/s]
+  double shear_displacement = 0.002;  ///< end of the test [m]
+  ConsolidationParams consolidation{};
+  double servo_gain = 0.8;          ///< alpha_s [-]
+  double servo_max_speed = 0.05;    ///< platen speed cap [m/s]
+  double timestep_safety = 0.3;     ///< dt = safety * critical step [-]
+  double max_particle_speed = 1.0;  ///< any faster particle means an unphysical state [m/s]
+  OutputParams output{};
+};
+
+CaseConfig load_case(const std::string& path);
+/// `doc` is the case object; `file` names it in messages and anchors relative paths.
+CaseConfig parse_case(const nlohmann::json& doc, const std::string& file,
+                      const std::string& path = "");
+nlohmann::json case_to_json(const CaseConfig& c);
+
+}  // namespace gs
