@@ -21,16 +21,13 @@ find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 
-# Version and commit for provenance records.
-execute_process(
-  COMMAND git rev-parse --short=12 HEAD
-  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-  OUTPUT_VARIABLE GRANSHEAR_GIT_COMMIT
-  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT GRANSHEAR_GIT_COMMIT)
-  set(GRANSHEAR_GIT_COMMIT "unknown")
-endif()
-configure_file(src/version.hpp.in ${CMAKE_BINARY_DIR}/generated/version.hpp @ONLY)
+# Version and commit for provenance records, refreshed at every build.
+add_custom_target(
+  granshear_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/generated/version.hpp
+          -DVERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/version.hpp
+  COMMENT "Recording the git commit")
 
 add_library(granshear_warnings INTERFACE)
 target_compile_options(granshear_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
@@ -54,6 +51,7 @@ target_link_libraries(
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json fmt::fmt ${HDF5_C_LIBRARIES}
          granshear_fp
   PRIVATE granshear_warnings)
+add_dependencies(granshear_core granshear_version)
 target_compile_definitions(granshear_core PUBLIC ${HDF5_DEFINITIONS}
                                           PRIVATE GRANSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

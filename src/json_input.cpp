@@ -15,7 +15,7 @@ nlohmann::json load_json_file(const std::string& path) {
   ss << in.rdbuf();
   try {
     return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse errors and out-of-range numbers
     throw InputError(fmt::format("{}: malformed JSON: {}", path, e.what()));
   }
 }

@@ -74,10 +74,13 @@ Particles load_particles_csv(const std::string& path) {
     while (std::getline(ss, cell, ',')) {
       char* end = nullptr;
       const double val = std::strtod(cell.c_str(), &end);
-      if (end == cell.c_str() || !std::isfinite(val))
+      while (end && (*end == ' ' || *end == '\r')) ++end;
+      if (end == cell.c_str() || *end != '\0' || !std::isfinite(val))
         throw InputError(fmt::format("{}: line {}: not a number: \"{}\"", path, lineno, cell));
       v.push_back(val);
     }
+    if (!line.empty() && (line.back() == ',' || (line.size() > 1 && line.back() == '\r' && line[line.size() - 2] == ',')))
+      throw InputError(fmt::format("{}: line {}: trailing comma", path, lineno));
     if (v.size() != col.size())
       throw InputError(fmt::format("{}: line {}: expected {} values, got {}", path, lineno,
                                    col.size(), v.size()));
@@ -94,7 +97,7 @@ Scene parse_scene(const nlohmann::json& doc, const std::string& file) {
   JsonNode root(doc, file);
   if (!root.is_object()) root.fail("a scene must be a JSON object");
   Scene s;
-  root.accept("description");
+  s.description = root.string_or("description", "");
   s.engine.density = require_positive(root, "density", root.number_or("density", 2670.0));
   if (root.has("contact")) {
     JsonNode c = root.child("contact");
@@ -154,7 +157,7 @@ Scene parse_scene(const nlohmann::json& doc, const std::string& file) {
   if (pn.is_string()) {
     std::filesystem::path csv = pn.as_string();
     if (csv.is_relative()) csv = std::filesystem::path(file).parent_path() / csv;
-    s.particles_file = csv.string();
+    s.particles_file = std::filesystem::absolute(csv).lexically_normal().string();
     try {
       s.particles = load_particles_csv(s.particles_file);
     } catch (const InputError& e) {
@@ -188,6 +191,7 @@ Scene load_scene(const std::string& path) {
 
 nlohmann::json resolved_scene_json(const Scene& s) {
   nlohmann::json j;
+  if (!s.description.empty()) j["description"] = s.description;
   j["density"] = s.engine.density;
   j["contact"] = {{"ball_ball", contact_params_json(s.engine.contact.ball_ball)},
                   {"ball_wall", contact_params_json(s.engine.contact.ball_wall)}};

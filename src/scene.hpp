@@ -20,6 +20,7 @@ struct TimeStepSpec {
 };
 
 struct Scene {
+  std::string description;
   EngineParams engine{};
   TimeStepSpec timestep{};
   std::vector<Wall> walls;

@@ -63,15 +63,14 @@ SceneRunSummary run_scene(const Scene& scene, const SceneRunOptions& opt) {
 
   fs::create_directories(opt.out_dir);
   const fs::path dir(opt.out_dir);
-  nlohmann::json resolved = resolved_scene_json(scene);
-  resolved["resolved"] = {{"dt", dt},
-                          {"critical_time_step", sim.critical_time_step()},
-                          {"steps", nsteps},
-                          {"output_every_steps", every},
-                          {"skin", sim.skin()}};
-  write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
-  write_file_atomic((dir / "provenance.json").string(),
-                    provenance(resolve_threads(opt.threads), opt.command_line).dump(2) + "\n");
+  write_file_atomic((dir / "config.resolved.json").string(), resolved_scene_json(scene).dump(2) + "\n");
+  nlohmann::json prov = provenance(resolve_threads(opt.threads), opt.command_line);
+  prov["run"] = {{"dt", dt},
+                 {"critical_time_step", sim.critical_time_step()},
+                 {"steps", nsteps},
+                 {"output_every_steps", every},
+                 {"skin", sim.skin()}};
+  write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
 
   CsvOut pcsv((dir / "particles.csv").string(), "t,id,x,y,vx,vy,omega,theta\n");
   CsvOut wcsv((dir / "walls.csv").string(), "t,wall,fx,fy\n");

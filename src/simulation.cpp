@@ -79,8 +79,10 @@ void Simulation::particles_changed() {
 }
 
 double Simulation::critical_time_step() const {
-  const double k_t = std::max({bb_.kn, bb_.ks, bw_.kn, bw_.ks});
-  const double k_s = std::max(bb_.ks, bw_.ks);
+  // Only the families present: a scene without walls is not limited by the wall stiffness.
+  const bool walls = !walls_.empty();
+  const double k_t = walls ? std::max({bb_.kn, bb_.ks, bw_.kn, bw_.ks}) : std::max(bb_.kn, bb_.ks);
+  const double k_s = walls ? std::max(bb_.ks, bw_.ks) : bb_.ks;
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < p_.size(); ++k) {
     const double m = 1.0 / p_.inv_m[k], inertia = 1.0 / p_.inv_i[k];
@@ -251,7 +253,7 @@ void Simulation::compute_pair_forces() {
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
   for (std::int64_t parity = 0; parity < 2; ++parity) {
     const std::int64_t count = (nbands - parity + 1) / 2;
-#pragma omp parallel for schedule(static, 1)
+#pragma omp parallel for schedule(static, 1) if (count > 1)
     for (std::int64_t q = 0; q < count; ++q) {
       const std::int64_t b = 2 * q + parity;
       pair_band(static_cast<std::size_t>(b), block_scratch_[b]);
@@ -371,7 +373,7 @@ void Simulation::integrate() {
     vy_old_ = p_.vy;
     w_old_ = p_.w;
   }
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (nb > 1)
   for (std::int64_t b = 0; b < nb; ++b) {
     const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
     double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
@@ -467,7 +469,7 @@ double Simulation::kinetic_energy() const {
     e += 0.5 * (p_.vx[k] * p_.vx[k] + p_.vy[k] * p_.vy[k]) / p_.inv_m[k] +
          0.5 * p_.w[k] * p_.w[k] / p_.inv_i[k];
   }
-  return e / params_.mass_scale;  // physical (unscaled) kinetic energy
+  return e;  // with the inertial (scaled) masses, the energy the balance of the scheme uses
 }
 
 double Simulation::strain_energy() const {

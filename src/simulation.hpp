@@ -44,7 +44,7 @@ struct EngineParams {
 /// Cumulative energy terms [J per m thickness]. `kinetic` and `strain` are states; the others are
 /// accumulated from the start of the run.
 struct EnergyBudget {
-  double kinetic = 0.0;        ///< translational + rotational kinetic energy
+  double kinetic = 0.0;        ///< translational + rotational, with inertial (mass-scaled) masses
   double strain = 0.0;         ///< stored in normal, shear and rolling springs
   double friction = 0.0;       ///< dissipated by Coulomb slip
   double rolling = 0.0;        ///< dissipated by rolling slip
