@@ -30,6 +30,9 @@ struct PairContacts {
   /// Renames particles after a reorder (old_to_new[old] = new) and restores the (i, j) order.
   void remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles);
 
+  /// Rebuilds the band index after the arrays were set directly (checkpoint restore).
+  void reindex(std::size_t num_particles) { index(num_particles); }
+
   /// Recomputes rbar and inv_rbar2 from the particle radii.
   void update_radii(const std::vector<double>& r);
 

@@ -2,19 +2,24 @@
 
 #include <omp.h>
 
+#include <unistd.h>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <numbers>
 
 #include <fmt/format.h>
 
+#include "checkpoint.hpp"
+#include "json_input.hpp"
 #include "measurements.hpp"
 #include "progress.hpp"
 #include "provenance.hpp"
 #include "shear_box.hpp"
 #include "snapshot.hpp"
+#include "version.hpp"
 
 namespace gs {
 namespace {
@@ -26,14 +31,26 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// A CSV file written row by row; closing checks for write errors (full disk).
+/// A CSV file written row by row; closing checks for write errors (full disk). Opened with
+/// `resume_size` >= 0, an existing file is cut back to that many bytes and appended to.
 struct Csv {
   std::FILE* f = nullptr;
   std::string path;
-  Csv(const std::string& p, const std::string& header) : path(p) {
-    f = std::fopen(p.c_str(), "w");
+  Csv(const std::string& p, const std::string& header, std::int64_t resume_size = -1) : path(p) {
+    if (resume_size >= 0) {
+      std::error_code ec;
+      fs::resize_file(p, static_cast<std::uintmax_t>(resume_size), ec);
+      if (ec) throw std::runtime_error(p + ": cannot resume: " + ec.message());
+      f = std::fopen(p.c_str(), "a");
+    } else {
+      f = std::fopen(p.c_str(), "w");
+      if (f) std::fputs(header.c_str(), f);
+    }
     if (!f) throw std::runtime_error(p + ": cannot write");
-    std::fputs(header.c_str(), f);
+  }
+  std::int64_t size() {
+    if (std::fflush(f) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
+    return static_cast<std::int64_t>(std::ftell(f));
   }
   ~Csv() {
     if (f) std::fclose(f);
@@ -129,147 +146,353 @@ nlohmann::json write_field_measurements(const Simulation& sim, const CaseConfig&
           {"region_mm", {1e3 * x0, 0.0, 1e3 * x1, 1e3 * h}}};
 }
 
-}  // namespace
+/// Hash of a JSON document (FNV-1a of its canonical dump): identifies a configuration.
+std::string config_hash(const nlohmann::json& j) {
+  const std::string s = j.dump();
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char ch : s) {
+    h ^= ch;
+    h *= 1099511628211ull;
+  }
+  return fmt::format("{:016x}", h);
+}
 
-nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) {
-  const auto t_start = Clock::now();
-  fs::create_directories(opt.out_dir);
-  const fs::path dir(opt.out_dir);
-  const int threads = resolve_threads(opt.threads);
-  write_file_atomic((dir / "config.resolved.json").string(), case_to_json(c).dump(2) + "\n");
-  write_file_atomic((dir / "provenance.json").string(),
-                    provenance(threads, opt.command_line).dump(2) + "\n");
-  Progress progress(opt.progress);
-  nlohmann::json stages;
-  const double L = c.box.length;
-  const double target = c.normal_stress * L;  // platen force [N/m]
+/// The part of a case that fixes its specimen (cache key).
+nlohmann::json specimen_key(const CaseConfig& c) {
+  nlohmann::json j = case_to_json(c);
+  nlohmann::json k;
+  k["algorithm"] = "radius-expansion-1";
+  k["engine"] = kVersion;
+  k["sample"] = j["sample"];
+  k["box"] = j["box"];
+  k["preparation"] = j["preparation"];
+  k["density"] = j["density"];
+  k["contact"] = j["contact"];  // stiffnesses (friction and rolling are replaced in preparation)
+  k["local_damping"] = j["local_damping"];
+  k["mass_scale"] = j["mass_scale"];
+  k["skin_fraction"] = j["skin_fraction"];
+  k["timestep"] = j["timestep"];
+  k["contact"]["ball_ball"].erase("friction");
+  k["contact"]["ball_ball"].erase("rolling_friction");
+  k["contact"]["ball_wall"].erase("rolling_friction");
+  return k;
+}
 
-  // --- prepare ---------------------------------------------------------------------------------
-  auto t0 = Clock::now();
-  SpecimenReport rep;
-  Particles particles = generate_specimen(
+/// Everything of a case run that is not in the engine state: saved in checkpoints.
+struct RunState {
+  std::string stage = "prepare";  ///< prepare, consolidate, shear, done
+  // consolidate
+  std::int64_t cons_steps = 0;
+  std::int64_t cons_passed = 0;
+  // shear
+  std::int64_t shear_step = 0;
+  double y0 = 0, peak = -1e300, peak_u = 0, min_dy = 0, err_sum = 0;
+  std::int64_t rows = 0;
+  // outputs
+  std::int64_t ts_size = -1, circles_size = -1, profile_size = -1, map_size = -1;
+  nlohmann::json stages = nlohmann::json::object();
+  nlohmann::json consolidated = nlohmann::json::object();
+  double wall_seconds = 0;  ///< accumulated over all sessions of this case
+  std::int64_t sessions = 0;
+};
+
+void save_checkpoint(const fs::path& dir, const std::string& hash, const RunState& st,
+                     const Simulation& sim) {
+  const fs::path path = dir / "checkpoint.h5", tmp = dir / "checkpoint.h5.tmp";
+  {
+    H5File f(tmp.string(), 'w');
+    f.attr("/", "config_hash", hash);
+    f.attr("/", "stage", st.stage);
+    f.write("/run_int", std::vector<std::int64_t>{st.cons_steps, st.cons_passed, st.shear_step,
+                                                  st.rows, st.ts_size, st.circles_size,
+                                                  st.profile_size, st.map_size, st.sessions});
+    f.write("/run_double",
+            std::vector<double>{st.y0, st.peak, st.peak_u, st.min_dy, st.err_sum, st.wall_seconds});
+    f.attr("/", "stages", st.stages.dump());
+    f.attr("/", "consolidated", st.consolidated.dump());
+    save_simulation(f, "/state", sim);
+    f.flush();
+  }
+  fs::rename(tmp, path);  // atomic: a kill leaves the old or the new checkpoint
+}
+
+RunState load_run_state(const H5File& f) {
+  RunState st;
+  st.stage = f.attr_string("/", "stage");
+  const auto vi = f.read_int64("/run_int");
+  const auto vd = f.read_doubles("/run_double");
+  if (vi.size() != 9 || vd.size() != 6)
+    throw std::runtime_error(f.path() + ": bad checkpoint record");
+  st.cons_steps = vi[0];
+  st.cons_passed = vi[1];
+  st.shear_step = vi[2];
+  st.rows = vi[3];
+  st.ts_size = vi[4];
+  st.circles_size = vi[5];
+  st.profile_size = vi[6];
+  st.map_size = vi[7];
+  st.sessions = vi[8];
+  st.y0 = vd[0];
+  st.peak = vd[1];
+  st.peak_u = vd[2];
+  st.min_dy = vd[3];
+  st.err_sum = vd[4];
+  st.wall_seconds = vd[5];
+  st.stages = nlohmann::json::parse(f.attr_string("/", "stages"));
+  st.consolidated = nlohmann::json::parse(f.attr_string("/", "consolidated"));
+  return st;
+}
+
+/// The specimen: from the cache if there (and wanted), else generated (and cached).
+Particles prepare_specimen(const CaseConfig& c, const CaseRunOptions& opt, SpecimenReport& rep,
+                           nlohmann::json& report_json, Progress& progress) {
+  const nlohmann::json key = specimen_key(c);
+  const std::string hash = config_hash(key);
+  fs::path cache;
+  if (!opt.specimen_cache_dir.empty()) {
+    cache = fs::path(opt.specimen_cache_dir) /
+            fmt::format("specimen-{}-seed{}-{}.h5", c.sample, c.specimen.seed, hash);
+    if (fs::exists(cache)) {
+      H5File f(cache.string(), 'r');
+      if (f.attr_string("/", "key") == key.dump()) {
+        report_json = nlohmann::json::parse(f.attr_string("/", "report"));
+        report_json["from_cache"] = cache.filename().string();
+        rep.stats.d50 = report_json["d50_mm"].get<double>();
+        rep.porosity_reached = report_json["porosity_reached"].get<double>();
+        rep.count = report_json["count"].get<std::size_t>();
+        rep.expansion_steps = report_json["expansion_steps"].get<std::int64_t>();
+        rep.equilibrium_steps = report_json["equilibrium_steps"].get<std::int64_t>();
+        return load_particles(f, "/specimen");
+      }
+    }
+  }
+  Particles p = generate_specimen(
       c.specimen, c.box, c.engine, rep, [&](const std::string& st, double fr, const Simulation& s) {
         progress.update(st, fr, s.step_count(), fmt::format("N = {}", s.particles().size()));
       });
-  stages["prepare"] = rep.to_json();
-  stages["prepare"]["wall_seconds"] = seconds_since(t0);
+  report_json = rep.to_json();
+  if (!cache.empty()) {
+    fs::create_directories(cache.parent_path());
+    const fs::path tmp = cache.string() + fmt::format(".tmp{}", static_cast<long>(::getpid()));
+    {
+      H5File f(tmp.string(), 'w');
+      f.attr("/", "key", key.dump());
+      f.attr("/", "report", report_json.dump());
+      // The particles only (a Simulation around them gives the state back).
+      Simulation holder(c.engine, p, {});
+      save_simulation(f, "/specimen", holder);
+    }
+    fs::rename(tmp, cache);
+  }
+  return p;
+}
 
-  // --- consolidate -----------------------------------------------------------------------------
-  t0 = Clock::now();
-  Simulation sim(c.engine, std::move(particles), make_shear_box(c.box));
-  const double dt = c.timestep_safety * sim.critical_time_step();
-  sim.set_time_step(dt);
+PlatenServo make_servo(const CaseConfig& c) {
   PlatenServo servo;
-  servo.target_force = target;
+  servo.target_force = c.normal_stress * c.box.length;
   servo.gain = c.servo_gain;
   servo.max_speed = c.servo_max_speed;
   servo.contact_stiffness = c.engine.contact.ball_wall.normal_stiffness;
-  sim.add_controller(servo);
-  double solid = 0.0;
-  for (double r : sim.particles().r) solid += std::numbers::pi * r * r;
-  const auto porosity = [&] { return 1.0 - solid / (L * platen_height(sim)); };
-  const ConsolidationParams& k = c.consolidation;
-  std::int64_t steps = 0;
-  int passed = 0;
-  double err = 1.0, ratio = 1.0;
-  bool converged = false;
-  while (steps < k.max_steps) {
-    sim.run(k.check_interval);
-    steps += k.check_interval;
-    err = std::fabs(sim.walls()[kTopPlaten].force.y / target - 1.0);
-    ratio = sim.unbalanced_force_ratio();
-    check_state(sim, c, "consolidate");
-    passed = (err < k.stress_tolerance && ratio < k.equilibrium_ratio) ? passed + 1 : 0;
-    progress.update("consolidate", static_cast<double>(steps) / static_cast<double>(k.max_steps),
-                    steps, fmt::format("stress error {:.4f}, unbalanced {:.2e}", err, ratio));
-    if (steps >= k.min_steps && passed >= k.consecutive_checks) {
-      converged = true;
-      break;
-    }
+  return servo;
+}
+
+}  // namespace
+
+nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) {
+  const auto t_session = Clock::now();
+  fs::create_directories(opt.out_dir);
+  const fs::path dir(opt.out_dir);
+  const int threads = resolve_threads(opt.threads);
+  const nlohmann::json resolved = case_to_json(c);
+  const std::string hash = config_hash(resolved);
+  Progress progress(opt.progress);
+  const double L = c.box.length;
+  const double target = c.normal_stress * L;  // platen force [N/m]
+  const auto status = [&](const std::string& stage, double fraction, const std::string& detail) {
+    if (opt.on_status) opt.on_status(stage, fraction, detail);
+  };
+
+  // --- resume or start ---------------------------------------------------------------------------
+  RunState st;
+  std::unique_ptr<Simulation> sim;
+  const fs::path ckpt = dir / "checkpoint.h5";
+  if (fs::exists(ckpt)) {
+    H5File f(ckpt.string(), 'r');
+    if (f.attr_string("/", "config_hash") != hash)
+      throw InputError(
+          fmt::format("{}: the checkpoint belongs to another configuration of this case; "
+                      "remove the folder to start again",
+                      ckpt.string()));
+    st = load_run_state(f);
+    sim = std::make_unique<Simulation>(c.engine, load_particles(f, "/state"),
+                                       load_walls(f, "/state"));
+    restore_simulation(f, "/state", *sim);
+    progress.finish(
+        fmt::format("case {}: resuming at stage {}, step {}", c.name, st.stage, sim->step_count()));
+  } else {
+    write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
   }
-  const Coordination z0 = coordination(sim);
-  stages["consolidate"] = {
-      {"steps", steps},
-      {"converged", converged},
-      {"stress_error", err},
-      {"unbalanced_ratio", ratio},
-      {"end_condition", fmt::format("stress error < {} and unbalanced ratio < {} for {} checks "
-                                    "{} steps apart, after at least {} steps (else {} steps)",
-                                    k.stress_tolerance, k.equilibrium_ratio, k.consecutive_checks,
-                                    k.check_interval, k.min_steps, k.max_steps)},
-      {"porosity", porosity()},
-      {"height_mm", 1e3 * platen_height(sim)},
-      {"wall_seconds", seconds_since(t0)}};
-  Csv circles((dir / "circles.csv").string(),
-              "stage,row,col,x_mm,y_mm,radius_mm,porosity,coordination,fabric_100_160,anisotropy,"
-              "contacts\n");
-  Csv profile((dir / "porosity_profile.csv").string(), "stage,y_mm,porosity\n");
-  Csv map((dir / "porosity_map.csv").string(), "stage,ix,iy,x_mm,y_mm,porosity\n");
-  nlohmann::json consolidated =
-      write_field_measurements(sim, c, "consolidated", circles, profile, map);
-  write_snapshot((dir / "consolidated").string(), sim, "consolidated");
+  ++st.sessions;
+  nlohmann::json prov = provenance(threads, opt.command_line);
+  prov["sessions"] = st.sessions;
+  write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
+  auto last_ckpt = Clock::now();
+  const auto checkpoint = [&] {
+    st.wall_seconds += seconds_since(last_ckpt);
+    last_ckpt = Clock::now();
+    save_checkpoint(dir, hash, st, *sim);
+  };
+  const auto checkpoint_due = [&] {
+    return opt.checkpoint_interval_s > 0 && seconds_since(last_ckpt) >= opt.checkpoint_interval_s;
+  };
+
+  // --- prepare ---------------------------------------------------------------------------------
+  SpecimenReport rep;
+  if (st.stage == "prepare") {
+    status("prepare", 0.0, "");
+    nlohmann::json report;
+    Particles particles = prepare_specimen(c, opt, rep, report, progress);
+    st.stages["prepare"] = report;
+    sim = std::make_unique<Simulation>(c.engine, std::move(particles), make_shear_box(c.box));
+    sim->set_time_step(c.timestep_safety * sim->critical_time_step());
+    st.stage = "consolidate";
+    checkpoint();
+  }
+  const double dt = sim->time_step();
+  sim->add_controller(make_servo(c));
+  double solid = 0.0;
+  for (double r : sim->particles().r) solid += std::numbers::pi * r * r;
+  const auto porosity = [&] { return 1.0 - solid / (L * platen_height(*sim)); };
+
+  // --- consolidate -----------------------------------------------------------------------------
+  const ConsolidationParams& k = c.consolidation;
+  if (st.stage == "consolidate") {
+    double err = 1.0, ratio = 1.0;
+    bool converged = false;
+    while (st.cons_steps < k.max_steps) {
+      sim->run(k.check_interval);
+      st.cons_steps += k.check_interval;
+      err = std::fabs(sim->walls()[kTopPlaten].force.y / target - 1.0);
+      ratio = sim->unbalanced_force_ratio();
+      check_state(*sim, c, "consolidate");
+      st.cons_passed =
+          (err < k.stress_tolerance && ratio < k.equilibrium_ratio) ? st.cons_passed + 1 : 0;
+      const std::string detail = fmt::format("stress error {:.4f}, unbalanced {:.2e}", err, ratio);
+      const double frac = static_cast<double>(st.cons_steps) / static_cast<double>(k.max_steps);
+      progress.update("consolidate", frac, sim->step_count(), detail);
+      status("consolidate", frac, detail);
+      if (st.cons_steps >= k.min_steps && st.cons_passed >= k.consecutive_checks) {
+        converged = true;
+        break;
+      }
+      if (checkpoint_due()) checkpoint();
+    }
+    st.stages["consolidate"] = {
+        {"steps", st.cons_steps},
+        {"converged", converged},
+        {"stress_error", err},
+        {"unbalanced_ratio", ratio},
+        {"end_condition", fmt::format("stress error < {} and unbalanced ratio < {} for {} checks "
+                                      "{} steps apart, after at least {} steps (else {} steps)",
+                                      k.stress_tolerance, k.equilibrium_ratio, k.consecutive_checks,
+                                      k.check_interval, k.min_steps, k.max_steps)},
+        {"porosity", porosity()},
+        {"height_mm", 1e3 * platen_height(*sim)},
+        {"coordination", coordination(*sim).z},
+        {"coordination_mech", coordination(*sim).z_mech}};
+    Csv circles((dir / "circles.csv").string(),
+                "stage,row,col,x_mm,y_mm,radius_mm,porosity,coordination,fabric_100_160,anisotropy,"
+                "contacts\n");
+    Csv profile((dir / "porosity_profile.csv").string(), "stage,y_mm,porosity\n");
+    Csv map((dir / "porosity_map.csv").string(), "stage,ix,iy,x_mm,y_mm,porosity\n");
+    st.consolidated = write_field_measurements(*sim, c, "consolidated", circles, profile, map);
+    st.circles_size = circles.size();
+    st.profile_size = profile.size();
+    st.map_size = map.size();
+    circles.close();
+    profile.close();
+    map.close();
+    write_snapshot((dir / "consolidated").string(), *sim, "consolidated");
+    st.stage = "shear";
+    st.y0 = platen_height(*sim);
+    st.shear_step = 0;
+    st.ts_size = -1;
+    checkpoint();
+  }
 
   // --- shear -----------------------------------------------------------------------------------
-  t0 = Clock::now();
-  const double y0 = platen_height(sim);
   const double v = c.shear_speed;
-  set_upper_box_velocity(sim.walls(), v);
   const auto total = static_cast<std::int64_t>(std::ceil(c.shear_displacement / (v * dt) - 1e-9));
   const std::int64_t every = std::max<std::int64_t>(1, std::llround(c.output.interval / (v * dt)));
-  Csv ts(
-      (dir / "timeseries.csv").string(),
-      "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,vertical_disp_"
-      "mm,"
-      "coordination,coordination_mech,porosity,kinetic_J,strain_J,friction_J,rolling_J,damping_J,"
-      "work_J,unbalanced_ratio,servo_error,time_s,step\n");
-  double peak = -1e300, peak_u = 0.0, min_dy = 0.0, err_sum = 0.0;
-  std::int64_t rows = 0;
-  const auto record = [&](std::int64_t s) {
-    const double u = shear_displacement(sim);
-    const double tau = -upper_box_force_x(sim.walls()) / L;
-    const double sn = sim.walls()[kTopPlaten].force.y / L;
-    const double dy = platen_height(sim) - y0;
-    const Coordination z = coordination(sim);
-    const EnergyBudget e = sim.energy();
-    const double serr = sn / c.normal_stress - 1.0;
-    fmt::print(ts.f,
-               "{:.6f},{:.5f},{:.5f},{:.5f},{:.7f},{:.5f},{:.5f},{:.7f},{:.6e},{:.6e},{:.6e},{:.6e}"
-               ",{:.6e},{:.6e},{:.4e},{:.5e},{:.9g},{}\n",
-               1e3 * u, 1e-3 * tau, 1e-3 * tau * L / (L - u), 1e-3 * sn, 1e3 * dy, z.z, z.z_mech,
-               porosity(), e.kinetic, e.strain, e.friction, e.rolling, e.damping(), e.work(),
-               sim.unbalanced_force_ratio(), serr, sim.time(), sim.step_count());
-    ++rows;
-    if (s > 0) err_sum += serr;
-    min_dy = std::min(min_dy, dy);
-    if (s > 0 && tau > peak) {
-      peak = tau;
-      peak_u = u;
-      write_snapshot((dir / "peak").string(), sim, "peak",
-                     {{"shear_disp", u}, {"shear_stress", tau}});
+  if (st.stage == "shear") {
+    set_upper_box_velocity(sim->walls(), v);
+    Csv ts(
+        (dir / "timeseries.csv").string(),
+        "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,vertical_disp_"
+        "mm,"
+        "coordination,coordination_mech,porosity,kinetic_J,strain_J,friction_J,rolling_J,damping_J,"
+        "work_J,unbalanced_ratio,servo_error,time_s,step\n",
+        st.ts_size);
+    const auto record = [&](std::int64_t s) {
+      const double u = shear_displacement(*sim);
+      const double tau = -upper_box_force_x(sim->walls()) / L;
+      const double sn = sim->walls()[kTopPlaten].force.y / L;
+      const double dy = platen_height(*sim) - st.y0;
+      const Coordination z = coordination(*sim);
+      const EnergyBudget e = sim->energy();
+      const double serr = sn / c.normal_stress - 1.0;
+      fmt::print(ts.f,
+                 "{:.6f},{:.5f},{:.5f},{:.5f},{:.7f},{:.5f},{:.5f},{:.7f},{:.6e},{:.6e},{:.6e},{:."
+                 "6e},{:.6e},{:.6e},"
+                 "{:.4e},{:.5e},{:.9g},{}\n",
+                 1e3 * u, 1e-3 * tau, 1e-3 * tau * L / (L - u), 1e-3 * sn, 1e3 * dy, z.z, z.z_mech,
+                 porosity(), e.kinetic, e.strain, e.friction, e.rolling, e.damping(), e.work(),
+                 sim->unbalanced_force_ratio(), serr, sim->time(), sim->step_count());
+      ++st.rows;
+      if (s > 0) st.err_sum += serr;
+      st.min_dy = std::min(st.min_dy, dy);
+      if (s > 0 && tau > st.peak) {
+        st.peak = tau;
+        st.peak_u = u;
+        write_snapshot((dir / "peak").string(), *sim, "peak",
+                       {{"shear_disp", u}, {"shear_stress", tau}});
+      }
+    };
+    if (st.shear_step == 0) record(0);
+    while (st.shear_step < total) {
+      sim->step();
+      const std::int64_t s = ++st.shear_step;
+      if (s % every == 0 || s == total) {
+        check_state(*sim, c, "shear");
+        record(s);
+        const double frac = static_cast<double>(s) / static_cast<double>(total);
+        const std::string detail =
+            fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * shear_displacement(*sim),
+                        1e3 * c.shear_displacement, -1e-3 * upper_box_force_x(sim->walls()) / L);
+        progress.update("shear", frac, sim->step_count(), detail);
+        status("shear", frac, detail);
+        if (checkpoint_due() && s < total) {
+          st.ts_size = ts.size();
+          checkpoint();
+        }
+      }
     }
-  };
-  record(0);
-  for (std::int64_t s = 1; s <= total; ++s) {
-    sim.step();
-    if (s % every == 0 || s == total) {
-      check_state(sim, c, "shear");
-      record(s);
-      progress.update(
-          "shear", static_cast<double>(s) / static_cast<double>(total), s,
-          fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * shear_displacement(sim),
-                      1e3 * c.shear_displacement, -1e-3 * upper_box_force_x(sim.walls()) / L));
-    }
+    ts.close();
+    st.stages["shear"] = {{"steps", total},
+                          {"end_condition", fmt::format("shear displacement {} m at {} m/s",
+                                                        c.shear_displacement, v)}};
+    Csv circles((dir / "circles.csv").string(), "", st.circles_size);
+    Csv profile((dir / "porosity_profile.csv").string(), "", st.profile_size);
+    Csv map((dir / "porosity_map.csv").string(), "", st.map_size);
+    st.stages["final"] = write_field_measurements(*sim, c, "final", circles, profile, map);
+    circles.close();
+    profile.close();
+    map.close();
+    write_snapshot((dir / "final").string(), *sim, "final");
+  } else if (st.stage != "done") {
+    throw std::runtime_error(fmt::format("{}: unknown stage \"{}\"", ckpt.string(), st.stage));
   }
-  ts.close();
-  stages["shear"] = {
-      {"steps", total},
-      {"end_condition", fmt::format("shear displacement {} m at {} m/s", c.shear_displacement, v)},
-      {"wall_seconds", seconds_since(t0)}};
-  nlohmann::json final_fields = write_field_measurements(sim, c, "final", circles, profile, map);
-  circles.close();
-  profile.close();
-  map.close();
-  write_snapshot((dir / "final").string(), sim, "final");
+  const nlohmann::json final_fields = st.stages["final"];
 
   // --- summary ---------------------------------------------------------------------------------
   // Residual: mean over the last 10 % of the shear displacement, read back from the time series.
@@ -294,42 +517,40 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
     if (f) std::fclose(f);
     residual = n ? sum / n : final_tau;
   }
-  const EnergyBudget e = sim.energy();
-  const double mean_sn_error = rows > 1 ? err_sum / static_cast<double>(rows - 1) : 0.0;
-  const double d50_m = 1e-3 * rep.stats.d50;
-  const double gamma_dot = v / (c.box.height * 0.5);  // nominal: upper half shears over H/2
+  const nlohmann::json& prep = st.stages["prepare"];
+  const EnergyBudget e = sim->energy();
+  const double mean_sn_error = st.rows > 1 ? st.err_sum / static_cast<double>(st.rows - 1) : 0.0;
+  const double d50_m = 1e-3 * prep["d50_mm"].get<double>();
+  const double gamma_dot = v / (c.box.height * 0.5);  // nominal: the upper half shears over H/2
   const double inertial = gamma_dot * d50_m * std::sqrt(c.engine.density / c.normal_stress);
+  const std::int64_t prep_steps =
+      prep["expansion_steps"].get<std::int64_t>() + prep["equilibrium_steps"].get<std::int64_t>();
   nlohmann::json summary = {
       {"case", c.name},
       {"sample", c.sample},
       {"rolling_friction", c.engine.contact.ball_ball.rolling_friction},
-      {"particles", sim.particles().size()},
-      {"peak_shear_stress_kPa", 1e-3 * peak},
-      {"shear_disp_at_peak_mm", 1e3 * peak_u},
+      {"particles", sim->particles().size()},
+      {"peak_shear_stress_kPa", 1e-3 * st.peak},
+      {"shear_disp_at_peak_mm", 1e3 * st.peak_u},
       {"residual_shear_stress_kPa", residual},
       {"final_shear_stress_kPa", final_tau},
-      {"final_vertical_disp_mm", 1e3 * (platen_height(sim) - y0)},
-      {"largest_contraction_mm", std::max(0.0, -1e3 * min_dy)},
-      {"coordination_initial", z0.z},
+      {"final_vertical_disp_mm", 1e3 * (platen_height(*sim) - st.y0)},
+      {"largest_contraction_mm", std::max(0.0, -1e3 * st.min_dy)},
+      {"coordination_initial", st.stages["consolidate"]["coordination"]},
       {"coordination_final", final_fields["coordination"]},
-      {"coordination_mech_initial", z0.z_mech},
+      {"coordination_mech_initial", st.stages["consolidate"]["coordination_mech"]},
       {"coordination_mech_final", final_fields["coordination_mech"]},
       {"porosity_shear_band", final_fields["porosity_shear_band"]},
       {"porosity_outside_band", final_fields["porosity_outside_band"]},
       {"fabric_100_160", final_fields["fabric"]["fraction_100_160"]},
       {"fabric_anisotropy", final_fields["fabric"]["anisotropy"]},
-      {"porosity_generated", rep.porosity_reached},
-      {"porosity_consolidated", stages["consolidate"]["porosity"]},
+      {"porosity_generated", prep["porosity_reached"]},
+      {"porosity_consolidated", st.stages["consolidate"]["porosity"]},
       {"normal_stress_mean_error", mean_sn_error},
       {"timestep_s", dt},
       {"inertial_number", inertial},
-      {"steps", sim.step_count()},
-      {"threads", threads},
-      {"wall_seconds", seconds_since(t_start)},
-      {"particle_steps_per_second",
-       static_cast<double>(sim.particles().size()) *
-           static_cast<double>(sim.step_count() + rep.expansion_steps + rep.equilibrium_steps) /
-           seconds_since(t_start)},
+      {"steps", sim->step_count()},
+      {"preparation_steps", prep_steps},
       {"energy_J",
        {{"kinetic", e.kinetic},
         {"strain", e.strain},
@@ -337,15 +558,33 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
         {"rolling", e.rolling},
         {"damping", e.damping()},
         {"work", e.work()}}},
-      {"specimen", stages["prepare"]},
-      {"stages", stages},
-      {"consolidated", consolidated},
-      {"final", final_fields}};
+      {"specimen", prep},
+      {"stages", st.stages},
+      {"consolidated", st.consolidated}};
   write_file_atomic((dir / "summary.json").string(), summary.dump(2) + "\n");
+  // Wall-clock figures differ from run to run: kept apart from the (reproducible) summary.
+  if (st.stage != "done") st.wall_seconds += seconds_since(last_ckpt);
+  const double particle_steps =
+      static_cast<double>(sim->particles().size()) *
+      static_cast<double>(sim->step_count() + (prep.contains("from_cache") ? 0 : prep_steps));
+  const nlohmann::json timing = {
+      {"wall_seconds", st.wall_seconds},
+      {"sessions", st.sessions},
+      {"threads", threads},
+      {"particle_steps", particle_steps},
+      {"particle_steps_per_second", st.wall_seconds > 0 ? particle_steps / st.wall_seconds : 0.0},
+      {"this_session_seconds", seconds_since(t_session)}};
+  write_file_atomic((dir / "timing.json").string(), timing.dump(2) + "\n");
+  if (st.stage != "done") {
+    st.stage = "done";
+    save_checkpoint(dir, hash, st, *sim);  // a finished case stays finished
+  }
   progress.finish(
       fmt::format("case {}: peak {:.1f} kPa at {:.3f} mm, final dy {:.4f} mm, Z {:.3f} -> {:.3f}",
-                  c.name, 1e-3 * peak, 1e3 * peak_u, 1e3 * (platen_height(sim) - y0), z0.z,
+                  c.name, 1e-3 * st.peak, 1e3 * st.peak_u, 1e3 * (platen_height(*sim) - st.y0),
+                  st.stages["consolidate"]["coordination"].get<double>(),
                   final_fields["coordination"].get<double>()));
+  summary["wall_seconds"] = st.wall_seconds;
   return summary;
 }
 

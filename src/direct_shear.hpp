@@ -15,7 +15,14 @@
 //
 // Outputs in the case folder: timeseries.csv, summary.json, circles.csv, porosity_profile.csv,
 // porosity_map.csv, snapshots consolidated/peak/final (.h5 + .xdmf), config.resolved.json,
-// provenance.json.
+// provenance.json, timing.json (wall clock: kept apart, as it differs from run to run).
+//
+// Resume: checkpoint.h5 (written atomically at each stage end and every checkpoint_interval_s)
+// holds the engine state and the run's own state; running the case again in the same folder
+// continues from it (the CSV files are cut back to their length at the checkpoint), and the
+// outputs end bitwise identical to those of a run that never stopped. A finished case keeps a
+// final checkpoint marked done, so running it again only rewrites the summary.
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -36,6 +43,11 @@ struct CaseRunOptions {
   int threads = 0;
   bool progress = true;
   std::string command_line;
+  double checkpoint_interval_s =
+      300;                         ///< wall-clock time between checkpoints (<= 0: stage ends only)
+  std::string specimen_cache_dir;  ///< reuse/keep specimens here ("" : no cache)
+  /// Called at every progress update (stage, fraction of the stage, detail text).
+  std::function<void(const std::string&, double, const std::string&)> on_status;
 };
 
 /// Runs the case; returns the summary (also written to summary.json).

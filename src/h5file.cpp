@@ -15,10 +15,14 @@ void check(herr_t s, const std::string& what) {
 
 H5File::H5File(const std::string& path, char mode) : path_(path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions with our messages
-  if (mode == 'w')
-    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  else
+  if (mode == 'w') {
+    hid_t fcpl = H5Pcreate(H5P_FILE_CREATE);
+    H5Pset_obj_track_times(fcpl, false);  // root group without timestamps
+    file_ = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, H5P_DEFAULT);
+    H5Pclose(fcpl);
+  } else {
     file_ = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  }
   if (file_ < 0)
     throw std::runtime_error(
         fmt::format("{}: cannot {} HDF5 file", path, mode == 'w' ? "create" : "open"));
@@ -33,7 +37,10 @@ void H5File::flush() {
 }
 
 void H5File::group(const std::string& name) {
-  hid_t g = H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  hid_t gcpl = H5Pcreate(H5P_GROUP_CREATE);
+  H5Pset_obj_track_times(gcpl, false);
+  hid_t g = H5Gcreate2(file_, name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT);
+  H5Pclose(gcpl);
   if (g < 0) throw std::runtime_error(fmt::format("{}: cannot create group {}", path_, name));
   H5Gclose(g);
 }
@@ -47,7 +54,10 @@ void H5File::write_raw(const std::string& name, hid_t type, const void* data, st
   if (cols == 0 || n % cols != 0) throw std::logic_error("HDF5 write: bad shape for " + name);
   hsize_t dims[2] = {static_cast<hsize_t>(n / cols), static_cast<hsize_t>(cols)};
   hid_t space = H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr);
-  hid_t ds = H5Dcreate2(file_, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+  hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+  H5Pset_obj_track_times(dcpl, false);  // no timestamps: equal content gives equal files
+  hid_t ds = H5Dcreate2(file_, name.c_str(), type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+  H5Pclose(dcpl);
   if (ds < 0) {
     H5Sclose(space);
     throw std::runtime_error(fmt::format("{}: cannot create dataset {}", path_, name));

@@ -48,6 +48,8 @@ struct RunOptions {
   std::string out;
   int threads = 0;
   bool quiet = false;
+  double checkpoint_interval = 300;
+  std::string specimen_cache;
 };
 
 int run_case(const RunOptions& o, const std::string& cmdline) {
@@ -58,6 +60,8 @@ int run_case(const RunOptions& o, const std::string& cmdline) {
   ro.threads = o.threads;
   ro.progress = !o.quiet;
   ro.command_line = cmdline;
+  ro.checkpoint_interval_s = o.checkpoint_interval;
+  ro.specimen_cache_dir = o.specimen_cache;
   try {
     gs::run_direct_shear(c, ro);
   } catch (const gs::UnphysicalState& e) {
@@ -92,6 +96,11 @@ int main(int argc, char** argv) {
   r->add_option("--threads", run.threads, "OpenMP threads (default: all cores)")
       ->check(CLI::PositiveNumber);
   r->add_flag("--quiet", run.quiet, "No progress output");
+  r->add_option("--checkpoint-interval", run.checkpoint_interval,
+                "Wall-clock seconds between checkpoints (running again in the same folder resumes)")
+      ->check(CLI::PositiveNumber);
+  r->add_option("--specimen-cache", run.specimen_cache,
+                "Folder where prepared specimens are kept and reused");
 
   gs::BenchOptions bench;
   auto* b =

@@ -79,7 +79,8 @@ Particles load_particles_csv(const std::string& path) {
         throw InputError(fmt::format("{}: line {}: not a number: \"{}\"", path, lineno, cell));
       v.push_back(val);
     }
-    if (!line.empty() && (line.back() == ',' || (line.size() > 1 && line.back() == '\r' && line[line.size() - 2] == ',')))
+    if (!line.empty() && (line.back() == ',' ||
+                          (line.size() > 1 && line.back() == '\r' && line[line.size() - 2] == ',')))
       throw InputError(fmt::format("{}: line {}: trailing comma", path, lineno));
     if (v.size() != col.size())
       throw InputError(fmt::format("{}: line {}: expected {} values, got {}", path, lineno,

@@ -63,7 +63,8 @@ SceneRunSummary run_scene(const Scene& scene, const SceneRunOptions& opt) {
 
   fs::create_directories(opt.out_dir);
   const fs::path dir(opt.out_dir);
-  write_file_atomic((dir / "config.resolved.json").string(), resolved_scene_json(scene).dump(2) + "\n");
+  write_file_atomic((dir / "config.resolved.json").string(),
+                    resolved_scene_json(scene).dump(2) + "\n");
   nlohmann::json prov = provenance(resolve_threads(opt.threads), opt.command_line);
   prov["run"] = {{"dt", dt},
                  {"critical_time_step", sim.critical_time_step()},

@@ -463,6 +463,34 @@ void Simulation::run(std::int64_t steps) {
   for (std::int64_t s = 0; s < steps; ++s) step();
 }
 
+Simulation::NeighborState Simulation::neighbor_state() const {
+  NeighborState s;
+  s.band = band_;
+  s.x_ref = x_ref_;
+  s.y_ref = y_ref_;
+  s.wall_ref = wall_ref_;
+  s.max_disp2 = max_disp2_;
+  s.wall_particle_disp = wall_particle_disp_;
+  s.builds_since_reorder = builds_since_reorder_;
+  s.builds = builds_;
+  s.force_rebuild = force_rebuild_;
+  return s;
+}
+
+void Simulation::restore_neighbor_state(const NeighborState& s) {
+  band_ = s.band;
+  x_ref_ = s.x_ref;
+  y_ref_ = s.y_ref;
+  wall_ref_ = s.wall_ref;
+  max_disp2_ = s.max_disp2;
+  wall_particle_disp_ = s.wall_particle_disp;
+  builds_since_reorder_ = s.builds_since_reorder;
+  builds_ = s.builds;
+  force_rebuild_ = s.force_rebuild;
+  pairs_.reindex(p_.size());
+  pairs_.update_radii(p_.r);
+}
+
 double Simulation::kinetic_energy() const {
   double e = 0.0;
   for (std::size_t k = 0; k < p_.size(); ++k) {

@@ -129,6 +129,22 @@ class Simulation {
   /// Rebuilds the neighbour lists now (keeping history).
   void rebuild_neighbors();
 
+  /// Everything of the neighbour bookkeeping that decides when the lists are rebuilt and how
+  /// particles are ordered: restoring it (with the contact lists) makes a resumed run take the
+  /// same steps, bit for bit, as one that never stopped.
+  struct NeighborState {
+    std::size_t band = 1;
+    std::vector<double> x_ref, y_ref;
+    std::vector<Vec2> wall_ref;
+    double max_disp2 = 0.0, wall_particle_disp = 0.0;
+    std::int64_t builds_since_reorder = 0, builds = 0;
+    bool force_rebuild = true;
+  };
+  NeighborState neighbor_state() const;
+  /// Restores the bookkeeping; the contact lists must have been restored first (their derived
+  /// indices are rebuilt here).
+  void restore_neighbor_state(const NeighborState& s);
+
  private:
   void update_masses();
   bool needs_rebuild() const;
