@@ -35,7 +35,12 @@ void parse_sample(JsonNode& s, CaseConfig& c) {
     // {"library": "samples.json", "name": "fine"}: the gradation from a sample library file.
     std::filesystem::path lib = s.string("library");
     if (lib.is_relative()) lib = std::filesystem::path(s.file()).parent_path() / lib;
-    const nlohmann::json doc = load_json_file(lib.string());
+    nlohmann::json doc;
+    try {
+      doc = load_json_file(lib.string());
+    } catch (const InputError& e) {
+      s.child("library").fail(e.what());
+    }
     JsonNode root(doc, lib.string());
     JsonNode samples = root.child("samples");
     if (!samples.has(c.sample))
