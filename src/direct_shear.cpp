@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 #include <chrono>
 #include <cmath>
@@ -385,7 +387,7 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
         converged = true;
         break;
       }
-      if (checkpoint_due()) checkpoint();
+      if (checkpoint_due() && st.cons_steps < k.max_steps) checkpoint();
     }
     st.stages["consolidate"] = {
         {"steps", st.cons_steps},

@@ -1,5 +1,6 @@
 // The `dem` command line: one options struct and one run_* function per subcommand; main() maps
-// exceptions to exit codes (2: bad input, 1: runtime failure).
+// exceptions to exit codes (2: bad input, 1: runtime failure, 3: unphysical state of a case,
+// 4: the case is already being run by another process).
 #include <omp.h>
 
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "json_input.hpp"
 #include "scene.hpp"
 #include "scene_runner.hpp"
+#include "study_runner.hpp"
 #include "version.hpp"
 
 namespace {
@@ -22,6 +24,12 @@ std::string join_args(int argc, char** argv) {
   std::string s;
   for (int k = 0; k < argc; ++k) s += (k ? " " : "") + std::string(argv[k]);
   return s;
+}
+
+std::string self_exe(const char* argv0) {
+  std::error_code ec;
+  const auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(argv0) : p.string();
 }
 
 struct SimulateOptions {
@@ -96,11 +104,57 @@ int main(int argc, char** argv) {
   r->add_option("--threads", run.threads, "OpenMP threads (default: all cores)")
       ->check(CLI::PositiveNumber);
   r->add_flag("--quiet", run.quiet, "No progress output");
-  r->add_option("--checkpoint-interval", run.checkpoint_interval,
-                "Wall-clock seconds between checkpoints (running again in the same folder resumes)")
-      ->check(CLI::PositiveNumber);
+  r->add_option(
+       "--checkpoint-interval", run.checkpoint_interval,
+       "Wall-clock seconds between checkpoints, 0: at stage ends only (running again in the same "
+       "folder resumes)")
+      ->check(CLI::NonNegativeNumber);
   r->add_option("--specimen-cache", run.specimen_cache,
                 "Folder where prepared specimens are kept and reused");
+
+  gs::StudyOptions study;
+  auto* st =
+      app.add_subcommand("study", "Run, resume, inspect and collect a study (a matrix of cases)");
+  st->require_subcommand(1);
+  const auto study_common = [&](CLI::App* c) {
+    c->add_option("study", study.study_file, "Study file (JSON), see docs/study-format.md")
+        ->required();
+    c->add_option("--results", study.results, "Results folder (default: results/<study name>)");
+  };
+  auto* st_run = st->add_subcommand(
+      "run", "Run every unfinished case (resuming from checkpoints), then collect");
+  study_common(st_run);
+  st_run->add_option("--jobs", study.jobs, "Cases at a time (default: the study's, else the cores)")
+      ->check(CLI::PositiveNumber);
+  st_run->add_option("--threads", study.threads, "Threads per case (default: cores / jobs)")
+      ->check(CLI::PositiveNumber);
+  st_run->add_flag("--quiet", study.quiet, "No live view");
+  auto* st_case =
+      st->add_subcommand("run-case", "Run (or resume) one case of the study in this process");
+  study_common(st_case);
+  st_case->add_option("--case", study.case_id, "Case id (see `dem study status`)")->required();
+  st_case->add_option("--threads", study.threads, "Threads (default: all cores)")
+      ->check(CLI::PositiveNumber);
+  st_case->add_flag("--quiet", study.quiet, "No progress output");
+  auto* st_status =
+      st->add_subcommand("status", "Table of cases: done, running, failed, pending; progress; ETA");
+  study_common(st_status);
+  st_status->add_option("--jobs", study.jobs, "Jobs assumed for the ETA")
+      ->check(CLI::PositiveNumber);
+  auto* st_collect =
+      st->add_subcommand("collect", "Write summary.csv, pivot tables and the time series");
+  study_common(st_collect);
+  auto* st_submit =
+      st->add_subcommand("submit", "Write a Slurm job-array script for the pending cases");
+  study_common(st_submit);
+  bool slurm = false;
+  st_submit->add_flag("--slurm", slurm, "Slurm sbatch job array (the only scheduler supported)")
+      ->required();
+  st_submit
+      ->add_option("--threads", study.threads, "CPUs per array task (default: the study's, else 2)")
+      ->check(CLI::PositiveNumber);
+  st_submit->add_option("--partition", study.slurm_partition, "Slurm partition");
+  st_submit->add_option("--time", study.slurm_time, "Slurm time limit per case (default 24:00:00)");
 
   gs::BenchOptions bench;
   auto* b =
@@ -121,6 +175,15 @@ int main(int argc, char** argv) {
   try {
     if (*s) return run_simulate(sim, cmdline);
     if (*r) return run_case(run, cmdline);
+    if (*st) {
+      study.command_line = cmdline;
+      study.exe = self_exe(argv[0]);
+      if (*st_run) return gs::study_run(study);
+      if (*st_case) return gs::study_run_case(study);
+      if (*st_status) return gs::study_status(study);
+      if (*st_collect) return gs::study_collect(study);
+      if (*st_submit) return gs::study_submit_slurm(study);
+    }
     if (*b) {
       bench.command_line = cmdline;
       return gs::run_bench(bench);

@@ -155,7 +155,7 @@ fi
 
 for f in timeseries.csv summary.json circles.csv porosity_profile.csv porosity_map.csv \
          consolidated.h5 consolidated.xdmf peak.h5 peak.xdmf final.h5 final.xdmf \
-         config.resolved.json provenance.json; do
+         config.resolved.json provenance.json timing.json checkpoint.h5; do
   if [[ -s out_valid/$f ]]; then pass "small-coarse.json wrote $f"; else fail "small-coarse.json: out_valid/$f missing or empty"; fi
 done
 if compgen -G "out_valid/*.tmp" > /dev/null; then
@@ -215,7 +215,7 @@ print(peak)
       fail "summary.json: $msg"
     fi
   fi
-  for f in config.resolved.json provenance.json; do
+  for f in config.resolved.json provenance.json timing.json; do
     if [[ -s out_valid/$f ]]; then
       if msg=$("$python" -c 'import json, sys; json.load(open(sys.argv[1]))' "out_valid/$f" 2>&1); then
         pass "$f parses"

@@ -1,0 +1,217 @@
+#include "study.hpp"
+
+#include <filesystem>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "json_input.hpp"
+
+namespace gs {
+namespace {
+
+struct Alias {
+  const char* name;
+  const char* path;
+  const char* label;
+};
+constexpr Alias kAliases[] = {
+    {"rolling_friction", "contact.ball_ball.rolling_friction", "mur"},
+    {"friction", "contact.ball_ball.friction", "mu"},
+    {"normal_stress", "normal_stress", "sn"},
+    {"seed", "sample.seed", "seed"},
+    {"porosity", "sample.porosity", "n"},
+    {"shear_speed", "shear.speed", "v"},
+    {"shear_displacement", "shear.displacement", "u"},
+};
+
+std::vector<std::string> split_path(const std::string& p) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char ch : p) {
+    if (ch == '.') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += ch;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+/// Sets `value` at the dotted path, creating objects on the way.
+void set_path(nlohmann::json& doc, const std::string& path, const nlohmann::json& value) {
+  nlohmann::json* cur = &doc;
+  const auto parts = split_path(path);
+  for (std::size_t k = 0; k + 1 < parts.size(); ++k) {
+    if (!cur->contains(parts[k]) || !(*cur)[parts[k]].is_object())
+      (*cur)[parts[k]] = nlohmann::json::object();
+    cur = &(*cur)[parts[k]];
+  }
+  (*cur)[parts.back()] = value;
+}
+
+/// True if the dotted path names a parameter of a resolved case.
+bool known_path(const nlohmann::json& resolved, const std::string& path) {
+  const nlohmann::json* cur = &resolved;
+  for (const auto& part : split_path(path)) {
+    if (!cur->is_object() || !cur->contains(part)) return false;
+    cur = &(*cur)[part];
+  }
+  return !cur->is_object();
+}
+
+std::string value_text(const nlohmann::json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_integer()) return std::to_string(v.get<std::int64_t>());
+  return fmt::format("{}", v.get<double>());
+}
+
+}  // namespace
+
+Study parse_study(const nlohmann::json& doc, const std::string& file) {
+  JsonNode root(doc, file);
+  if (!root.is_object()) root.fail("a study must be a JSON object");
+  Study s;
+  s.file = std::filesystem::absolute(file).lexically_normal().string();
+  s.name = root.string("name");
+  if (s.name.empty() || s.name.find_first_of("/\\ ") != std::string::npos)
+    root.child("name").fail("must be a non-empty name without spaces or slashes");
+  root.accept("description");
+  s.reuse_specimens = root.boolean_or("reuse_specimens", s.reuse_specimens);
+  s.checkpoint_interval_s = root.number_or("checkpoint_interval", s.checkpoint_interval_s);
+  if (!(s.checkpoint_interval_s > 0))
+    root.child("checkpoint_interval").fail("must be > 0 (seconds)");
+  s.default_jobs = static_cast<int>(root.integer_or("jobs", 0));
+  s.default_threads = static_cast<int>(root.integer_or("threads", 0));
+  if (s.default_jobs < 0) root.child("jobs").fail("must be >= 0");
+  if (s.default_threads < 0) root.child("threads").fail("must be >= 0");
+
+  nlohmann::json base = nlohmann::json::object();
+  if (root.has("base")) {
+    JsonNode b = root.child("base");
+    if (!b.is_object()) b.fail("expected an object (a case without its sample)");
+    if (b.has("sample")) b.child("sample").fail("samples belong in /samples, not in the base case");
+    base = b.raw();
+  }
+  JsonNode samples = root.child("samples");
+  if (!samples.is_object() || samples.size() == 0)
+    samples.fail("expected an object of named samples");
+  for (const auto& key : samples.keys()) {
+    JsonNode sn = samples.child(key);
+    if (!sn.is_object())
+      sn.fail("expected a sample object (gradation_mm or library + name, porosity, seed)");
+  }
+  const nlohmann::json& sample_docs = samples.raw();
+
+  JsonNode matrix = root.child("matrix");
+  if (!matrix.is_array() || matrix.size() == 0)
+    matrix.fail("expected a non-empty array of dimensions");
+  std::set<std::string> seen_paths;
+  bool has_sample_dim = false;
+  const nlohmann::json defaults = case_to_json(CaseConfig{});
+  for (std::size_t k = 0; k < matrix.size(); ++k) {
+    JsonNode dn = matrix.at(k);
+    if (!dn.is_object()) dn.fail("expected {\"parameter\": ..., \"values\": [...]}");
+    StudyDimension d;
+    d.parameter = dn.string("parameter");
+    if (d.parameter == "sample") {
+      has_sample_dim = true;
+      d.label = "";
+    } else {
+      d.path = d.parameter;
+      d.label = split_path(d.parameter).back();
+      for (const auto& a : kAliases)
+        if (d.parameter == a.name) {
+          d.path = a.path;
+          d.label = a.label;
+        }
+      if (!known_path(defaults, d.path))
+        dn.child("parameter")
+            .fail(fmt::format(
+                "\"{}\" is not a case parameter (aliases: sample, rolling_friction, "
+                "friction, normal_stress, seed, porosity, shear_speed, "
+                "shear_displacement; or a dotted path such as contact.ball_wall.friction)",
+                d.parameter));
+    }
+    const std::string key = d.parameter == "sample" ? "sample" : d.path;
+    if (!seen_paths.insert(key).second)
+      dn.child("parameter").fail("this parameter is already a dimension");
+    JsonNode vs = dn.child("values");
+    if (!vs.is_array() || vs.size() == 0) vs.fail("expected a non-empty array of values");
+    std::set<std::string> texts;
+    for (std::size_t q = 0; q < vs.size(); ++q) {
+      JsonNode v = vs.at(q);
+      if (d.parameter == "sample") {
+        const std::string name = v.as_string();
+        if (!sample_docs.contains(name)) v.fail(fmt::format("no sample \"{}\" in /samples", name));
+      } else if (!v.raw().is_number()) {
+        v.fail("expected a number");
+      }
+      if (!texts.insert(value_text(v.raw())).second) v.fail("duplicate value");
+      d.values.push_back(v.raw());
+    }
+    dn.finish();
+    s.dimensions.push_back(d);
+  }
+  if (!has_sample_dim && sample_docs.size() != 1)
+    matrix.fail("without a \"sample\" dimension the study must define exactly one sample");
+  root.finish();
+
+  // Expansion: the cartesian product, first dimension slowest.
+  std::vector<std::size_t> idx(s.dimensions.size(), 0);
+  std::set<std::string> ids;
+  while (true) {
+    StudyCase sc;
+    sc.doc = base;
+    std::string sample = has_sample_dim ? "" : sample_docs.begin().key();
+    std::vector<std::string> parts;
+    for (std::size_t k = 0; k < s.dimensions.size(); ++k) {
+      const StudyDimension& d = s.dimensions[k];
+      const nlohmann::json& v = d.values[idx[k]];
+      sc.params[d.parameter] = v;
+      if (d.parameter == "sample") sample = v.get<std::string>();
+    }
+    nlohmann::json sdoc = sample_docs[sample];
+    if (!sdoc.contains("name")) sdoc["name"] = sample;
+    sc.doc["sample"] = sdoc;
+    if (!sdoc.contains("name") || sdoc["name"] != sample) sc.doc["sample"]["name"] = sample;
+    if (has_sample_dim || s.dimensions.empty()) parts.push_back(sample);
+    for (std::size_t k = 0; k < s.dimensions.size(); ++k) {
+      const StudyDimension& d = s.dimensions[k];
+      if (d.parameter == "sample") continue;
+      set_path(sc.doc, d.path, d.values[idx[k]]);
+      parts.push_back(d.label + value_text(d.values[idx[k]]));
+    }
+    if (!has_sample_dim) parts.insert(parts.begin(), sample);
+    sc.id = fmt::format("{}", fmt::join(parts, "-"));
+    sc.doc["name"] = sc.id;
+    if (!ids.insert(sc.id).second)
+      throw InputError(
+          fmt::format("{}: /matrix: two cases would share the id \"{}\"", file, sc.id));
+    // Validate the expanded case; messages name the study file and the case.
+    sc.config = parse_case(sc.doc, file, fmt::format("(case {})", sc.id));
+    s.cases.push_back(std::move(sc));
+    std::size_t k = s.dimensions.size();
+    while (k > 0) {
+      --k;
+      if (++idx[k] < s.dimensions[k].values.size()) break;
+      idx[k] = 0;
+      if (k == 0) return s;
+    }
+    if (s.dimensions.empty()) return s;
+  }
+}
+
+Study load_study(const std::string& path) {
+  return parse_study(load_json_file(path), path);
+}
+
+const StudyCase* find_case(const Study& s, const std::string& id) {
+  for (const auto& c : s.cases)
+    if (c.id == id) return &c;
+  return nullptr;
+}
+
+}  // namespace gs

@@ -1,0 +1,588 @@
+#include "study_runner.hpp"
+
+#include <fcntl.h>
+#include <omp.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include "direct_shear.hpp"
+#include "json_input.hpp"
+#include "progress.hpp"
+#include "provenance.hpp"
+#include "study.hpp"
+
+namespace gs {
+namespace {
+
+namespace fs = std::filesystem;
+
+double now_epoch() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+std::string hostname() {
+  char h[256] = {0};
+  gethostname(h, sizeof(h) - 1);
+  return h;
+}
+
+fs::path results_dir(const StudyOptions& o, const Study& s) {
+  return o.results.empty() ? fs::path("results") / s.name : fs::path(o.results);
+}
+
+nlohmann::json read_json_or_null(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in) return nullptr;
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception&) {
+    return nullptr;
+  }
+}
+
+/// Checks that `dir` holds this study (or nothing) before anything is written; then records it.
+void claim_results_dir(const Study& s, const fs::path& dir, bool write) {
+  const nlohmann::json held = read_json_or_null(dir / "study.json");
+  if (!held.is_null()) {
+    if (held.value("name", "") != s.name)
+      throw InputError(fmt::format(
+          "{}: the results folder {} holds another study (\"{}\"); choose another --results folder",
+          s.file, dir.string(), held.value("name", "?")));
+  } else if (fs::exists(dir) && !fs::is_empty(dir)) {
+    throw InputError(
+        fmt::format("{}: the results folder {} is not empty and holds no study; choose another "
+                    "--results folder",
+                    s.file, dir.string()));
+  }
+  for (const auto& c : s.cases) {
+    const nlohmann::json was = read_json_or_null(dir / c.id / "config.resolved.json");
+    if (!was.is_null() && was != case_to_json(c.config))
+      throw InputError(fmt::format(
+          "{}: case {} in {} was run with another configuration; remove {} or choose another "
+          "--results folder",
+          s.file, c.id, dir.string(), (dir / c.id).string()));
+  }
+  if (!write) return;
+  fs::create_directories(dir);
+  nlohmann::json j = {{"name", s.name}, {"file", s.file}, {"cases", nlohmann::json::array()}};
+  for (const auto& c : s.cases) j["cases"].push_back({{"id", c.id}, {"params", c.params}});
+  if (held != j) write_file_atomic((dir / "study.json").string(), j.dump(2) + "\n");
+}
+
+/// An advisory lock on <case>/lock (flock: the kernel drops it when the holder dies).
+class CaseLock {
+ public:
+  explicit CaseLock(const fs::path& case_dir) : path_(case_dir / "lock") {}
+  ~CaseLock() { release(); }
+  /// Returns false if a live process holds the case. `previous` receives the old lock's text.
+  bool acquire(std::string& previous) {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT, 0644);
+    if (fd_ < 0) throw std::runtime_error(path_.string() + ": cannot open lock file");
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+      return false;
+    }
+    char buf[256] = {0};
+    const ssize_t n = ::pread(fd_, buf, sizeof(buf) - 1, 0);
+    previous = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "";
+    const std::string me =
+        fmt::format("{} {} {:.0f}\n", hostname(), static_cast<long>(::getpid()), now_epoch());
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) < 0)
+      throw std::runtime_error(path_.string() + ": cannot write lock file");
+    return true;
+  }
+  void heartbeat() {
+    if (fd_ >= 0) ::futimens(fd_, nullptr);
+  }
+  void release() {
+    if (fd_ < 0) return;
+    if (::ftruncate(fd_, 0) != 0) { /* the lock is released anyway */
+    }
+    ::flock(fd_, LOCK_UN);
+    ::close(fd_);
+    fd_ = -1;
+  }
+  /// True if some live process holds the lock now.
+  static bool held(const fs::path& case_dir) {
+    const fs::path p = case_dir / "lock";
+    const int fd = ::open(p.c_str(), O_RDONLY);
+    if (fd < 0) return false;
+    const bool busy = ::flock(fd, LOCK_SH | LOCK_NB) != 0;
+    if (!busy) ::flock(fd, LOCK_UN);
+    ::close(fd);
+    return busy;
+  }
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+};
+
+struct CaseStatus {
+  std::string state = "pending";  ///< pending, running, done, failed
+  std::string stage, detail, message;
+  double fraction = 0, updated = 0, started = 0;
+  bool resumable = false;  ///< a checkpoint exists
+};
+
+CaseStatus read_status(const fs::path& case_dir) {
+  CaseStatus s;
+  const nlohmann::json j = read_json_or_null(case_dir / "status.json");
+  if (j.is_object()) {
+    s.state = j.value("state", "pending");
+    s.stage = j.value("stage", "");
+    s.detail = j.value("detail", "");
+    s.message = j.value("message", "");
+    s.fraction = j.value("fraction", 0.0);
+    s.updated = j.value("updated", 0.0);
+    s.started = j.value("started", 0.0);
+  }
+  s.resumable = fs::exists(case_dir / "checkpoint.h5");
+  if (s.state == "running" && !CaseLock::held(case_dir)) s.state = "interrupted";
+  return s;
+}
+
+void write_status(const fs::path& case_dir, const CaseStatus& s) {
+  const nlohmann::json j = {
+      {"state", s.state},     {"stage", s.stage},     {"fraction", s.fraction},
+      {"detail", s.detail},   {"message", s.message}, {"updated", now_epoch()},
+      {"started", s.started}, {"host", hostname()},   {"pid", static_cast<long>(::getpid())}};
+  write_file_atomic((case_dir / "status.json").string(), j.dump(2) + "\n");
+}
+
+/// Rough stage weights of a case's wall time, for progress and ETA.
+double overall_fraction(const CaseStatus& s) {
+  if (s.state == "done") return 1.0;
+  if (s.stage == "prepare" || s.stage == "expand" || s.stage == "equilibrate")
+    return 0.15 * s.fraction;
+  if (s.stage == "consolidate") return 0.15 + 0.1 * std::min(1.0, 4.0 * s.fraction);
+  if (s.stage == "shear") return 0.25 + 0.75 * s.fraction;
+  return 0.0;
+}
+
+int machine_cores() {
+  const int n = omp_get_num_procs();
+  return n > 0 ? n : 1;
+}
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) {
+  g_stop = 1;
+}
+
+}  // namespace
+
+int study_run_case(const StudyOptions& o) {
+  const Study s = load_study(o.study_file);
+  const StudyCase* sc = find_case(s, o.case_id);
+  if (!sc)
+    throw InputError(fmt::format("{}: no case \"{}\" in this study", o.study_file, o.case_id));
+  const fs::path dir = results_dir(o, s);
+  claim_results_dir(s, dir, true);
+  const fs::path cdir = dir / sc->id;
+  fs::create_directories(cdir);
+  CaseLock lock(cdir);
+  std::string previous;
+  if (!lock.acquire(previous)) {
+    std::fprintf(stderr,
+                 "case %s is being run by another process (lock %s); not starting it twice\n",
+                 sc->id.c_str(), (cdir / "lock").c_str());
+    return 4;
+  }
+  if (!previous.empty() && !o.quiet)
+    std::fprintf(stderr, "case %s: took over the stale lock of a process that stopped (%s)\n",
+                 sc->id.c_str(), previous.substr(0, previous.find('\n')).c_str());
+  CaseStatus st = read_status(cdir);
+  if (st.state == "done" && fs::exists(cdir / "summary.json")) {
+    if (!o.quiet) std::fprintf(stderr, "case %s is already done\n", sc->id.c_str());
+    return 0;
+  }
+  const int threads =
+      o.threads > 0 ? o.threads : (s.default_threads > 0 ? s.default_threads : machine_cores());
+  omp_set_num_threads(threads);
+  st.state = "running";
+  st.message.clear();
+  st.started = now_epoch();
+  write_status(cdir, st);
+  CaseRunOptions ro;
+  ro.out_dir = cdir.string();
+  ro.threads = threads;
+  ro.progress = !o.quiet;
+  ro.command_line = o.command_line;
+  ro.checkpoint_interval_s = s.checkpoint_interval_s;
+  if (s.reuse_specimens) ro.specimen_cache_dir = (dir / "specimens").string();
+  auto last = std::chrono::steady_clock::now();
+  ro.on_status = [&](const std::string& stage, double fraction, const std::string& detail) {
+    const auto now = std::chrono::steady_clock::now();
+    st.stage = stage;
+    st.fraction = fraction;
+    st.detail = detail;
+    if (std::chrono::duration<double>(now - last).count() < 2.0) return;
+    last = now;
+    write_status(cdir, st);
+    lock.heartbeat();
+  };
+  try {
+    run_direct_shear(sc->config, ro);
+  } catch (const UnphysicalState& e) {
+    st.state = "failed";
+    st.message = fmt::format("unphysical state: {}", e.what());
+    write_status(cdir, st);
+    std::fprintf(stderr, "case %s failed: %s\n", sc->id.c_str(), st.message.c_str());
+    return 3;
+  } catch (const std::exception& e) {
+    st.state = "failed";
+    st.message = e.what();
+    write_status(cdir, st);
+    std::fprintf(stderr, "case %s failed: %s\n", sc->id.c_str(), e.what());
+    return 1;
+  }
+  st.state = "done";
+  st.stage = "done";
+  st.fraction = 1.0;
+  st.detail.clear();
+  write_status(cdir, st);
+  return 0;
+}
+
+namespace {
+
+std::string status_table(const Study& s, const fs::path& dir, double* eta_out, int jobs) {
+  std::string out =
+      fmt::format("{:<24} {:<11} {:<12} {:>7}  {}\n", "case", "state", "stage", "done", "detail");
+  std::map<std::string, std::pair<double, int>> sample_time;  // sample -> (sum wall s, n)
+  double remaining = 0.0;
+  int unknown = 0;
+  std::vector<std::pair<const StudyCase*, CaseStatus>> rows;
+  for (const auto& c : s.cases) {
+    const CaseStatus st = read_status(dir / c.id);
+    rows.push_back({&c, st});
+    if (st.state == "done") {
+      const nlohmann::json t = read_json_or_null(dir / c.id / "timing.json");
+      if (t.is_object()) {
+        auto& e = sample_time[c.config.sample];
+        e.first += t.value("wall_seconds", 0.0);
+        e.second += 1;
+      }
+    }
+  }
+  for (const auto& [c, st] : rows) {
+    const double f = overall_fraction(st);
+    std::string state = st.state;
+    if (state == "interrupted" || (state == "pending" && st.resumable)) state = "resumable";
+    out += fmt::format("{:<24} {:<11} {:<12} {:>6.1f}%  {}\n", c->id, state, st.stage, 100.0 * f,
+                       st.state == "failed" ? st.message : st.detail);
+    if (st.state == "done" || st.state == "failed") continue;
+    const auto it = sample_time.find(c->config.sample);
+    if (it != sample_time.end() && it->second.second > 0)
+      remaining += (1.0 - f) * it->second.first / it->second.second;
+    else if (st.state == "running" && f > 0.02 && st.started > 0)
+      remaining += (now_epoch() - st.started) * (1.0 - f) / f;
+    else
+      ++unknown;
+  }
+  if (eta_out) *eta_out = unknown ? NAN : remaining / std::max(1, jobs);
+  return out;
+}
+
+}  // namespace
+
+int study_status(const StudyOptions& o) {
+  const Study s = load_study(o.study_file);
+  const fs::path dir = results_dir(o, s);
+  claim_results_dir(s, dir, false);
+  double eta = NAN;
+  const int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : machine_cores());
+  std::fputs(status_table(s, dir, &eta, jobs).c_str(), stdout);
+  int done = 0, failed = 0;
+  for (const auto& c : s.cases) {
+    const CaseStatus st = read_status(dir / c.id);
+    done += st.state == "done";
+    failed += st.state == "failed";
+  }
+  std::printf("%d of %zu cases done, %d failed; estimated time left (at %d jobs): %s\n", done,
+              s.cases.size(), failed, jobs, Progress::format_duration(eta).c_str());
+  return 0;
+}
+
+int study_collect(const StudyOptions& o) {
+  const Study s = load_study(o.study_file);
+  const fs::path dir = results_dir(o, s);
+  claim_results_dir(s, dir, false);
+  if (!fs::exists(dir))
+    throw InputError(fmt::format("{}: no results folder {} yet", o.study_file, dir.string()));
+  const std::vector<std::string> metrics = {"peak_shear_stress_kPa",     "shear_disp_at_peak_mm",
+                                            "residual_shear_stress_kPa", "final_vertical_disp_mm",
+                                            "largest_contraction_mm",    "coordination_initial",
+                                            "coordination_final",        "porosity_shear_band",
+                                            "porosity_outside_band",     "fabric_100_160",
+                                            "fabric_anisotropy",         "particles",
+                                            "porosity_consolidated",     "timestep_s"};
+  std::string csv = "case";
+  for (const auto& d : s.dimensions) csv += "," + d.parameter;
+  for (const auto& m : metrics) csv += "," + m;
+  csv += ",wall_seconds\n";
+  std::map<std::string, nlohmann::json> summaries;
+  fs::create_directories(dir / "timeseries");
+  int n = 0;
+  for (const auto& c : s.cases) {
+    const CaseStatus st = read_status(dir / c.id);
+    const nlohmann::json sum = read_json_or_null(dir / c.id / "summary.json");
+    if (st.state != "done" || !sum.is_object()) continue;
+    summaries[c.id] = sum;
+    const nlohmann::json timing = read_json_or_null(dir / c.id / "timing.json");
+    csv += c.id;
+    for (const auto& d : s.dimensions) {
+      const auto& v = c.params[d.parameter];
+      csv += "," + (v.is_string() ? v.get<std::string>() : fmt::format("{}", v.get<double>()));
+    }
+    for (const auto& m : metrics)
+      csv += "," + (sum.contains(m) && !sum[m].is_null() ? fmt::format("{}", sum[m].get<double>())
+                                                         : std::string());
+    csv += "," +
+           (timing.is_object() ? fmt::format("{:.1f}", timing.value("wall_seconds", 0.0))
+                               : std::string()) +
+           "\n";
+    // The case's time series, beside the tables.
+    std::ifstream in(dir / c.id / "timeseries.csv", std::ios::binary);
+    std::stringstream ts;
+    ts << in.rdbuf();
+    write_file_atomic((dir / "timeseries" / (c.id + ".csv")).string(), ts.str());
+    ++n;
+  }
+  write_file_atomic((dir / "summary.csv").string(), csv);
+  // Pivot tables over the first two dimensions.
+  if (s.dimensions.size() == 2) {
+    const StudyDimension &rows = s.dimensions[0], &cols = s.dimensions[1];
+    const auto text = [](const nlohmann::json& v) {
+      return v.is_string() ? v.get<std::string>() : fmt::format("{}", v.get<double>());
+    };
+    for (const std::string m :
+         {"peak_shear_stress_kPa", "final_vertical_disp_mm", "coordination_final"}) {
+      std::string t = rows.parameter + "\\" + cols.parameter;
+      for (const auto& cv : cols.values) t += "," + text(cv);
+      t += "\n";
+      for (const auto& rv : rows.values) {
+        t += text(rv);
+        for (const auto& cv : cols.values) {
+          std::string cell;
+          for (const auto& c : s.cases)
+            if (c.params[rows.parameter] == rv && c.params[cols.parameter] == cv &&
+                summaries.count(c.id))
+              cell = fmt::format("{}", summaries[c.id][m].get<double>());
+          t += "," + cell;
+        }
+        t += "\n";
+      }
+      write_file_atomic((dir / ("pivot_" + m + ".csv")).string(), t);
+    }
+  }
+  if (!o.quiet)
+    std::printf("collected %d of %zu cases into %s (summary.csv, pivot_*.csv, timeseries/)\n", n,
+                s.cases.size(), dir.c_str());
+  return 0;
+}
+
+int study_run(const StudyOptions& o) {
+  const Study s = load_study(o.study_file);
+  const fs::path dir = results_dir(o, s);
+  claim_results_dir(s, dir, true);
+  const int cores = machine_cores();
+  std::vector<const StudyCase*> queue;
+  for (const auto& c : s.cases) {
+    const CaseStatus st = read_status(dir / c.id);
+    if (st.state != "done") queue.push_back(&c);
+  }
+  // Longest cases first (particles x steps, from the gradation and the time step), so that the
+  // last case to finish is a short one.
+  const auto cost = [](const StudyCase* c) {
+    const CaseConfig& k = c->config;
+    const double area_mm2 = (1.0 - k.specimen.porosity) * k.box.length * k.box.height * 1e6;
+    const double n = k.specimen.gradation.expected_count(area_mm2);
+    const double rmin = 0.5e-3 * k.specimen.gradation.diameter_mm.front();
+    const double m = k.engine.density * k.engine.mass_scale * M_PI * rmin * rmin;
+    const double dt =
+        k.timestep_safety * std::sqrt(m / (2.0 * k.engine.contact.ball_ball.shear_stiffness));
+    return n * (k.shear_displacement / k.shear_speed) / dt;
+  };
+  std::stable_sort(queue.begin(), queue.end(), [&](auto a, auto b) { return cost(a) > cost(b); });
+  int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : cores);
+  jobs = std::max(1, std::min<int>(jobs, static_cast<int>(queue.size())));
+  const int threads = o.threads > 0
+                          ? o.threads
+                          : (s.default_threads > 0 ? s.default_threads : std::max(1, cores / jobs));
+  std::printf(
+      "study %s: %zu cases, %zu to run, %d at a time with %d thread(s) each; results in %s\n",
+      s.name.c_str(), s.cases.size(), queue.size(), jobs, threads, dir.c_str());
+  std::fflush(stdout);
+  struct Child {
+    pid_t pid;
+    const StudyCase* c;
+  };
+  std::vector<Child> running;
+  std::map<std::string, int> exit_codes;
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const bool tty = isatty(fileno(stdout)) != 0;
+  auto last_print = std::chrono::steady_clock::now() - std::chrono::hours(1);
+  std::size_t next = 0;
+  int lines_drawn = 0;
+  while ((next < queue.size() || !running.empty()) && !g_stop) {
+    while (static_cast<int>(running.size()) < jobs && next < queue.size()) {
+      const StudyCase* c = queue[next++];
+      fs::create_directories(dir / c->id);
+      if (CaseLock::held(dir / c->id)) {
+        std::printf("case %s is running in another process: skipped\n", c->id.c_str());
+        continue;
+      }
+      const std::string log = (dir / c->id / "log.txt").string();
+      const pid_t pid = ::fork();
+      if (pid == 0) {
+        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (fd >= 0) {
+          ::dup2(fd, 1);
+          ::dup2(fd, 2);
+          ::close(fd);
+        }
+        const std::string t = std::to_string(threads);
+        const std::string res = dir.string();
+        ::execl(o.exe.c_str(), o.exe.c_str(), "study", "run-case", s.file.c_str(), "--case",
+                c->id.c_str(), "--results", res.c_str(), "--threads", t.c_str(),
+                static_cast<char*>(nullptr));
+        std::_Exit(127);
+      }
+      if (pid < 0) throw std::runtime_error("cannot start a case process");
+      running.push_back({pid, c});
+    }
+    for (std::size_t k = 0; k < running.size();) {
+      int wstatus = 0;
+      const pid_t r = ::waitpid(running[k].pid, &wstatus, WNOHANG);
+      if (r == running[k].pid) {
+        const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
+        exit_codes[running[k].c->id] = code;
+        if (!tty || true) {
+          const CaseStatus st = read_status(dir / running[k].c->id);
+          std::printf("%s: case %s %s%s\n",
+                      fmt::format("{:%H:%M:%S}", fmt::localtime(std::time(nullptr))).c_str(),
+                      running[k].c->id.c_str(), code == 0 ? "done" : "FAILED",
+                      code == 0 ? ""
+                                : (" (" + st.message + "; see " +
+                                   (dir / running[k].c->id / "log.txt").string() + ")")
+                                      .c_str());
+          lines_drawn = 0;
+        }
+        running.erase(running.begin() + static_cast<long>(k));
+      } else {
+        ++k;
+      }
+    }
+    const auto now = std::chrono::steady_clock::now();
+    const double since = std::chrono::duration<double>(now - last_print).count();
+    if (!o.quiet && since >= (tty ? 1.0 : 60.0)) {
+      last_print = now;
+      double eta = NAN;
+      std::string table = status_table(s, dir, &eta, jobs);
+      // Only the running cases in the live view.
+      std::string live;
+      std::istringstream is(table);
+      std::string line;
+      int shown = 0;
+      while (std::getline(is, line))
+        if (line.find(" running ") != std::string::npos) {
+          live += line + "\n";
+          ++shown;
+        }
+      int done = 0;
+      for (const auto& c : s.cases) done += read_status(dir / c.id).state == "done";
+      live += fmt::format("{} of {} done; batch ETA {}\n", done, s.cases.size(),
+                          Progress::format_duration(eta));
+      if (tty) {
+        for (int k = 0; k < lines_drawn; ++k) std::fputs("\033[1A\033[2K", stdout);
+        lines_drawn = shown + 1;
+      }
+      std::fputs(live.c_str(), stdout);
+      std::fflush(stdout);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  if (g_stop) {
+    for (const auto& ch : running) ::kill(ch.pid, SIGTERM);
+    for (const auto& ch : running) ::waitpid(ch.pid, nullptr, 0);
+    std::printf("interrupted: running cases stopped; run the same command again to resume them\n");
+    return 130;
+  }
+  StudyOptions co = o;
+  co.quiet = false;
+  study_collect(co);
+  int failed = 0;
+  for (const auto& [id, code] : exit_codes) failed += code != 0;
+  if (failed) std::printf("%d case(s) failed; see their status.json and log.txt\n", failed);
+  return failed ? 1 : 0;
+}
+
+int study_submit_slurm(const StudyOptions& o) {
+  const Study s = load_study(o.study_file);
+  const fs::path dir = fs::absolute(results_dir(o, s));
+  claim_results_dir(s, dir, true);
+  std::vector<std::string> pending;
+  for (const auto& c : s.cases)
+    if (read_status(dir / c.id).state != "done") pending.push_back(c.id);
+  if (pending.empty()) {
+    std::printf("every case of %s is done; nothing to submit\n", s.name.c_str());
+    return 0;
+  }
+  const int threads = o.threads > 0 ? o.threads : (s.default_threads > 0 ? s.default_threads : 2);
+  fs::create_directories(dir / "slurm");
+  std::string list;
+  for (const auto& id : pending) list += id + "\n";
+  write_file_atomic((dir / "slurm" / "cases.txt").string(), list);
+  std::string sb = "#!/bin/bash\n";
+  sb += fmt::format("#SBATCH --job-name=granshear-{}\n", s.name);
+  sb += fmt::format("#SBATCH --array=0-{}\n", pending.size() - 1);
+  sb += fmt::format("#SBATCH --cpus-per-task={}\n", threads);
+  sb += "#SBATCH --ntasks=1\n";
+  sb += fmt::format("#SBATCH --time={}\n", o.slurm_time);
+  sb += fmt::format("#SBATCH --output={}/slurm/%A_%a.out\n", dir.string());
+  if (!o.slurm_partition.empty()) sb += fmt::format("#SBATCH --partition={}\n", o.slurm_partition);
+  sb +=
+      "# One array task per pending case; a task that is requeued or resubmitted resumes its "
+      "case.\n";
+  sb += "set -euo pipefail\n";
+  sb += fmt::format("case_id=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" '{}/slurm/cases.txt')\n",
+                    dir.string());
+  sb += fmt::format(
+      "exec '{}' study run-case '{}' --case \"$case_id\" --results '{}' --threads "
+      "\"${{SLURM_CPUS_PER_TASK:-{}}}\"\n",
+      fs::absolute(o.exe).string(), s.file, dir.string(), threads);
+  const fs::path script = dir / "slurm" / (s.name + ".sbatch");
+  write_file_atomic(script.string(), sb);
+  fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
+  std::printf(
+      "wrote %s (%zu array tasks, %d CPUs each)\nsubmit it with:\n  sbatch %s\nthen, when they are "
+      "done:\n"
+      "  %s study collect %s --results %s\n",
+      script.c_str(), pending.size(), threads, script.c_str(), o.exe.c_str(), s.file.c_str(),
+      dir.c_str());
+  return 0;
+}
+
+}  // namespace gs

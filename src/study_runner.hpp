@@ -1,0 +1,39 @@
+#pragma once
+// Running a study: `dem study run | run-case | status | collect | submit`.
+//
+// Layout of a results folder (default results/<study>):
+//   study.json                 the study's name, file and expanded case list (guards the folder)
+//   <case>/...                 the case's outputs (see direct_shear.hpp), plus
+//   <case>/status.json         state (pending, running, done, failed), stage, progress, message
+//   <case>/lock                host and pid of the process running the case (stale locks of dead
+//                              processes on this host, or without heartbeat for 10 min, are taken)
+//   <case>/log.txt             the case's own output when run by `study run`
+//   specimens/                 prepared specimens, reused by every case of a sample and seed
+//   summary.csv, pivot_*.csv, timeseries/<case>.csv   written by collect
+//   slurm/                     written by submit
+// `study run` starts one process per case (`dem study run-case`), J at a time, so a failing case
+// cannot take the others down; it resumes unfinished cases from their checkpoints.
+#include <string>
+
+namespace gs {
+
+struct StudyOptions {
+  std::string study_file;
+  std::string results;  ///< "" : results/<study name>
+  int jobs = 0;         ///< concurrent cases (0: from the study, else the machine)
+  int threads = 0;      ///< threads per case (0: from the study, else the machine)
+  std::string case_id;  ///< run-case
+  std::string exe;      ///< path of this program (to start run-case processes)
+  bool quiet = false;
+  std::string slurm_partition;
+  std::string slurm_time = "24:00:00";
+  std::string command_line;
+};
+
+int study_run(const StudyOptions& o);
+int study_run_case(const StudyOptions& o);
+int study_status(const StudyOptions& o);
+int study_collect(const StudyOptions& o);
+int study_submit_slurm(const StudyOptions& o);
+
+}  // namespace gs
