@@ -2,8 +2,7 @@
 # listed here. Tiers: unit (fast, no physics), physics (exact reference cases), regression
 # (determinism, resume, whole cases), validation (opt-in, long).
 include(GoogleTest)
-set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_direct_shear=regression
-                         test_study=regression)
+set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_direct_shear=regression)
 file(GLOB GRANSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${GRANSHEAR_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
@@ -28,3 +27,7 @@ foreach(script ${GRANSHEAR_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:dem> ${CMAKE_SOURCE_DIR})
   set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 300)
 endforeach()
+
+# The Slurm job array against a real single-node Slurm (installed and started by the script).
+add_test(NAME slurm.job_array COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/slurm_test.sh $<TARGET_FILE:dem>)
+set_tests_properties(slurm.job_array PROPERTIES LABELS regression TIMEOUT 900 RUN_SERIAL TRUE)
