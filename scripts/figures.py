@@ -2,7 +2,7 @@
 """Figures 4-13 of the paper from a granshear study results folder.
 
 Usage:
-    /usr/bin/python3 scripts/figures.py RESULTS_DIR [--out DIR]
+    /usr/bin/python3 scripts/figures.py RESULTS_DIR [--out DIR] [--map-window K]
 
 RESULTS_DIR is a folder written by `dem study run` (and `dem study collect`): study.json,
 summary.csv, timeseries/<case>.csv and one folder per case (see src/study_runner.hpp and
@@ -23,6 +23,10 @@ Writes into DIR (default RESULTS_DIR/figures), each as PNG (150 dpi) and PDF:
     fig12_fabric_roses            contact normal roses after shearing (final.h5), samples x mu_r
     fig13_porosity_maps           porosity maps after shearing (porosity_map.csv, circles.csv)
 
+The map cells can be smaller than a grain (0.25 mm cells, 0.5 mm coarse grains in the quick
+study), so fig13 shows by default the porosity of 3 x 3-cell windows around each cell (exact:
+the cells have equal areas); --map-window 1 shows the cells themselves.
+
 Sizes in inches (x 150 = pixels), with S samples and M rolling coefficients:
 fig04/07/09 (4 S, 4); fig05/08/10 (6.4, 4.4); fig11 and fig13 (3.2 M + 0.8, 2 S + 0.8);
 fig12 (2.4 M + 0.8, 2.6 S + 0.8). A missing case leaves its curve out or its panel empty, with a
@@ -41,6 +45,7 @@ import h5py  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib import patheffects  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
@@ -332,8 +337,8 @@ def fig_force_chains(study):
                                 colors="firebrick", capstyle="round")
             ax.add_collection(lc)
             set_box_limits(ax, snap)
-            ax.text(0.01, 0.99, f"{len(snap['normal_force'])} contacts", transform=ax.transAxes,
-                    ha="left", va="top", fontsize=7, color="0.3")
+            ax.text(0.99, 0.99, f"{len(snap['normal_force'])} contacts", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=7, color="0.3")
             ax.tick_params(labelsize=7)
     label_grid(study, axes)
     handles = [Line2D([], [], color="firebrick", lw=lw_max * q,
@@ -423,41 +428,61 @@ def fig_fabric_roses(study):
     return fig
 
 
-def fig_porosity_maps(study):
+def fig_porosity_maps(study, window=3):
     fig, axes = grid_axes(study, 3.2, 2.0)
-    maps = {k: study.field_csv(*k, "porosity_map.csv") for k in study.grid}
-    values = np.concatenate([m.porosity.to_numpy() for m in maps.values()
-                             if m is not None and len(m)] or [np.array([0.0, 0.5])])
-    vmax = min(1.0, math.ceil(np.percentile(values, 98) * 20) / 20)
+    maps = {}
+    for key in study.grid:
+        m = study.field_csv(*key, "porosity_map.csv")
+        if m is not None and len(m):
+            xe, ye, grid = map_grid(m)
+            maps[key] = (xe, ye, window_mean(grid, window))
+    values = np.concatenate([g[np.isfinite(g)] for _, _, g in maps.values()] or [[0.1, 0.3]])
+    vmin = math.floor(np.percentile(values, 2) * 20) / 20
+    vmax = math.ceil(np.percentile(values, 98) * 20) / 20
     mesh = None
+    outline = [patheffects.withStroke(linewidth=1.6, foreground="black")]
     for i, sample in enumerate(study.samples):
         for j, mu in enumerate(study.mus):
-            ax, m = axes[i][j], maps.get((sample, mu))
+            ax = axes[i][j]
             ax.set_aspect("equal")
-            if m is None or len(m) == 0:
+            if (sample, mu) not in maps:
                 empty_panel(ax)
                 continue
-            xe, ye, grid = map_grid(m)
-            mesh = ax.pcolormesh(xe, ye, grid, cmap="magma", vmin=0.0, vmax=vmax)
+            xe, ye, grid = maps[(sample, mu)]
+            mesh = ax.pcolormesh(xe, ye, grid, cmap="magma", vmin=vmin, vmax=vmax)
             circles = study.field_csv(sample, mu, "circles.csv")
             for c in ([] if circles is None else circles.itertuples()):
-                ax.add_patch(Circle((c.x_mm, c.y_mm), c.radius_mm, fill=False, ec="cyan", lw=0.9))
-                ax.text(c.x_mm, c.y_mm, f"{c.porosity:.2f}", ha="center", va="center",
-                        fontsize=6, color="cyan")
+                ax.add_patch(Circle((c.x_mm, c.y_mm), c.radius_mm, fill=False, ec="white", lw=0.9))
+                ax.text(c.x_mm, c.y_mm, f"{c.porosity:.3f}", ha="center", va="center",
+                        fontsize=7, color="white", path_effects=outline)
             snap = study.snapshot(sample, mu)
             yc = None if snap is None else shear_plane_height(snap)
             if yc is not None:
-                ax.axhline(yc, color="white", ls="--", lw=0.8)
+                ax.axhline(yc, color="cyan", ls="--", lw=0.9)
             ax.set_xlim(xe[0], xe[-1])
             ax.set_ylim(ye[0], ye[-1])
             ax.tick_params(labelsize=7)
     label_grid(study, axes)
     if mesh is not None:
+        what = "cells" if window == 1 else f"windows of {window} x {window} cells"
         fig.colorbar(mesh, ax=axes, location="bottom", shrink=0.4, aspect=40,
-                     label="porosity [-] (cells of porosity_map.csv)")
-    fig.suptitle("Porosity after shearing: map of the region both halves cover, measurement "
-                 "circles (cyan, with their porosity), shear plane (dashed)")
+                     label=f"porosity [-] ({what} of porosity_map.csv)")
+    fig.suptitle("Porosity after shearing: the region both box halves cover, with the "
+                 "measurement circles (white, their porosity) and the shear plane (dashed)")
     return fig
+
+
+def window_mean(grid, k):
+    """Mean over k x k cells around each cell (k odd): the porosity of that window, since the
+    cells have equal areas. k = 1 returns the cells."""
+    if k <= 1:
+        return grid
+    h = k // 2
+    pad = np.pad(grid, h, mode="constant", constant_values=np.nan)
+    ny, nx = grid.shape
+    stack = [pad[a:a + ny, b:b + nx] for a in range(k) for b in range(k)]
+    with np.errstate(invalid="ignore"):
+        return np.nanmean(stack, axis=0)
 
 
 def map_grid(m):
@@ -480,7 +505,7 @@ def centres_to_edges(c):
 # --- driver --------------------------------------------------------------------------------------
 
 
-def build_figures(study):
+def build_figures(study, map_window=3):
     """(file stem, function making the figure) for every figure, in paper order."""
     t = f"{study.name} study"
     return [
@@ -504,7 +529,7 @@ def build_figures(study):
             f"Coordination number after shearing vs {MU} ({t})")),
         ("fig11_force_chains", lambda: fig_force_chains(study)),
         ("fig12_fabric_roses", lambda: fig_fabric_roses(study)),
-        ("fig13_porosity_maps", lambda: fig_porosity_maps(study)),
+        ("fig13_porosity_maps", lambda: fig_porosity_maps(study, map_window)),
     ]
 
 
@@ -512,6 +537,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("results", help="study results folder (with study.json)")
     ap.add_argument("--out", help="output folder (default RESULTS_DIR/figures)")
+    ap.add_argument("--map-window", type=int, default=3, metavar="K",
+                    help="fig13: porosity of K x K-cell windows (odd K; 1: the cells; default 3)")
     args = ap.parse_args(argv)
     study = Study(args.results)
     out = Path(args.out) if args.out else study.results / "figures"
@@ -522,7 +549,9 @@ def main(argv=None):
         elif not (study.results / study.grid[key]).is_dir():
             note(f"case folder {study.grid[key]} missing")
     written = []
-    for stem, make in build_figures(study):
+    if args.map_window < 1 or args.map_window % 2 == 0:
+        ap.error("--map-window must be an odd number >= 1")
+    for stem, make in build_figures(study, args.map_window):
         fig = make()
         for ext in ("png", "pdf"):
             path = out / f"{stem}.{ext}"

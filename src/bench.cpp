@@ -104,14 +104,19 @@ Packing prepare(const std::string& path) {
   PlatenServo servo;
   servo.target_force = kStress * box.length;
   sim.add_controller(servo);
-  // Consolidate: until the platen stress is within 1 % and the assembly is near equilibrium.
-  for (int chunk = 0; chunk < 400; ++chunk) {
-    sim.run(500);
+  // Consolidate as a case does (case_config.hpp defaults): stress within 1 % and unbalanced-force
+  // ratio below 1e-3 at three checks in a row, after at least 20,000 steps, and the platen
+  // settled (below 1 mm/s), so that the timed shear starts from rest.
+  int passed = 0;
+  for (int chunk = 1; chunk <= 3000; ++chunk) {
+    sim.run(1000);
     const double err = std::fabs(sim.walls()[kTopPlaten].force.y / servo.target_force - 1.0);
     const double ratio = sim.unbalanced_force_ratio();
-    prog.update("consolidate", chunk / 400.0, sim.step_count(),
+    const double vp = std::fabs(sim.walls()[kTopPlaten].velocity.y);
+    passed = (err < 0.01 && ratio < 1e-3 && vp < 1e-3) ? passed + 1 : 0;
+    prog.update("consolidate", chunk / 3000.0, sim.step_count(),
                 fmt::format("stress err {:.3f} ratio {:.2e}", err, ratio));
-    if (chunk > 20 && err < 0.01 && ratio < 2e-3) break;
+    if (chunk >= 20 && passed >= 3) break;
   }
   prog.finish(fmt::format("bench: packing of {} disks ready", sim.particles().size()));
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
@@ -123,7 +128,7 @@ Packing prepare(const std::string& path) {
 
 int run_bench(const BenchOptions& opt) {
   const std::string cache_dir = opt.cache_dir.empty() ? exe_dir() + "/bench-cache" : opt.cache_dir;
-  const std::string cache = fmt::format("{}/fine-n015-seed{}-v1.h5", cache_dir, kSeed);
+  const std::string cache = fmt::format("{}/fine-n015-seed{}-v2.h5", cache_dir, kSeed);
   Packing pk = std::filesystem::exists(cache) ? load_packing(cache) : prepare(cache);
 
   omp_set_num_threads(opt.threads);

@@ -270,7 +270,9 @@ Particles prepare_specimen(const CaseConfig& c, const CaseRunOptions& opt, Speci
   }
   Particles p = generate_specimen(
       c.specimen, c.box, c.engine, rep, [&](const std::string& st, double fr, const Simulation& s) {
-        progress.update(st, fr, s.step_count(), fmt::format("N = {}", s.particles().size()));
+        const std::string detail = fmt::format("N = {}", s.particles().size());
+        progress.update(st, fr, s.step_count(), detail);
+        if (opt.on_status) opt.on_status(st, fr, detail);
       });
   report_json = rep.to_json();
   if (!cache.empty()) {
