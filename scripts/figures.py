@@ -315,7 +315,11 @@ def label_grid(study, axes, polar=False):
             ax.set_xlabel("x [mm]")
 
 
-def empty_panel(ax, text="case missing"):
+def empty_panel(ax, text="no data"):
+    """Marks a panel whose case or file is missing (a note says which on stdout)."""
+    if ax.name != "polar":  # polar panels keep their angle labels, so that the grid stays aligned
+        ax.set_xticks([])
+    ax.set_yticks([])
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
 
 

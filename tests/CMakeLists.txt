@@ -17,7 +17,10 @@ foreach(src ${GRANSHEAR_TEST_SOURCES})
   target_compile_definitions(${name} PRIVATE GRANSHEAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                                              GRANSHEAR_DEM_EXE="$<TARGET_FILE:dem>")
   add_dependencies(${name} dem)
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  # Passive OpenMP waiting: the determinism test runs more threads than this machine has cores,
+  # and spinning threads would then wait for each other's time slices.
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE
+                       DISCOVERY_TIMEOUT 60)
 endforeach()
 
 # Command-line tests (shell scripts driving build/dem), one ctest each.

@@ -36,6 +36,11 @@ cleanup() {
   for pid in "${bg_pids[@]}"; do kill -KILL "$pid" 2> /dev/null || true; done
   rm -rf "$work"
 }
+forget() {  # pid: reaped, so no longer ours to kill
+  local p keep=()
+  for p in "${bg_pids[@]}"; do [[ $p == "$1" ]] || keep+=("$p"); done
+  bg_pids=("${keep[@]}")
+}
 trap cleanup EXIT
 cd "$work"
 
@@ -111,6 +116,7 @@ session_running() { grep -qE "\"pid\": $2([^0-9]|\$)" "$1/status.json" 2> /dev/n
 sigkill() {  # pid: SIGKILL it and reap it
   kill -KILL "$1" 2> /dev/null || true
   wait "$1" 2> /dev/null || true
+  forget "$1"
 }
 # Where a run of the case in DIR stopped, from the files it had written.
 landed() {
@@ -129,10 +135,16 @@ landed() {
 }
 # The checkpoint a session resumed from, as it says on stderr ("" if it started afresh).
 resumed_at() { grep -o 'resuming at stage [a-z]*, step [0-9]*' "$1" | head -n 1 || true; }
+resumed_from() {  # stderr of a session: how it began
+  local r
+  r=$(resumed_at "$1")
+  echo "${r:-started afresh}"
+}
 step_of() { echo "${1##* }"; }
-tree_state() {  # folder: a listing with sizes, mtimes and hashes of every file
-  (cd "$1" && find . -printf '%p %y %s %T@\n' | sort && find . -type f -print0 | sort -z |
-    xargs -0 sha256sum)
+tree_state() {  # folder [name to leave out]: a listing with sizes, mtimes and hashes
+  local skip=${2:-}
+  (cd "$1" && find . ! -name "${skip:-/}" -printf '%p %y %s %T@\n' | sort &&
+    find . -type f ! -name "${skip:-/}" -print0 | sort -z | xargs -0 -r sha256sum)
 }
 
 # --- help ----------------------------------------------------------------------------------------
@@ -148,12 +160,32 @@ for sub in "" run submit; do
 done
 
 # --- resume equality -----------------------------------------------------------------------------
+# R1: the case uninterrupted, watched to time its stages (the end of preparation is the first
+# checkpoint.h5, the end of consolidation is consolidated.h5).
 t0=$(now_ms)
+"$dem" study run-case "$study" --case "$case_a" --results R1 --threads 1 > r1.stdout 2> r1.stderr &
+pid=$!
+bg_pids+=("$pid")
+t_prep='' t_cons=''
+while alive "$pid" && (($(now_ms) - t0 < 1000 * limit)); do
+  [[ -z $t_prep && -e R1/$case_a/checkpoint.h5 ]] && t_prep=$(now_ms)
+  [[ -z $t_cons && -e R1/$case_a/consolidated.h5 ]] && t_cons=$(now_ms)
+  sleep 0.005
+done
+t_end=$(now_ms)
 rc=0
-timeout "$limit" "$dem" study run-case "$study" --case "$case_a" --results R1 --threads 1 \
-  > r1.stdout 2> r1.stderr || rc=$?
+if alive "$pid"; then
+  sigkill "$pid"
+  rc=124
+else
+  wait "$pid" || rc=$?
+  forget "$pid"
+fi
+t_prep=${t_prep:-$t0} t_cons=${t_cons:-$t_prep}
+cons_ms=$((t_cons - t_prep))
 if [[ $rc -eq 0 ]]; then
-  pass "run-case $case_a uninterrupted (R1) exits 0 in $(($(now_ms) - t0)) ms"
+  pass "run-case $case_a uninterrupted (R1) exits 0 in $((t_end - t0)) ms: preparation" \
+    "$((t_prep - t0)) ms, consolidation $cons_ms ms, shear $((t_end - t_cons)) ms"
 else
   fail "run-case $case_a (R1): exit code $rc, expected 0; stderr: $(cat r1.stderr)"
 fi
@@ -164,7 +196,9 @@ shear_start=${shear_start:-0}
 # R2: the same case, killed four times, resumed each time, then run to the end.
 r2=R2/$case_a
 kills=0
-kill_session() {  # session number, threads, expected stage, trigger (a command)...
+# kill_session N THREADS STAGE TRIGGER...: starts session N, SIGKILLs it once TRIGGER (a command)
+# succeeds, and says where it stopped. Returns 1 if it stopped elsewhere than in STAGE.
+kill_session() {
   local n=$1 threads=$2 expect=$3 pid t_start w=0 where
   shift 3
   t_start=$(now_ms)
@@ -178,45 +212,71 @@ kill_session() {  # session number, threads, expected stage, trigger (a command)
   where=$(landed "$r2")
   kills=$((kills + 1))
   echo "kill $kills: session $n (--threads $threads) killed after $(($(now_ms) - t_start)) ms" \
-    "(trigger: $*): it had reached $where; $(resumed_at "s$n.stderr" | sed 's/^$/started afresh/')"
+    "(trigger: $*): it had reached $where; it had $(resumed_from "s$n.stderr")"
   if [[ $w -eq 1 ]]; then
-    fail "session $n ended before its kill (trigger $*): $(tail -n 3 "s$n.stderr")"
+    echo "  session $n ended before its kill: $(tail -n 1 "s$n.stderr")"
   elif [[ $w -eq 2 ]]; then
-    fail "session $n: trigger $* not reached within 30 s"
-  elif [[ $where != "$expect"* ]]; then
-    fail "kill $kills landed in $where, expected $expect"
-  else
-    pass "kill $kills landed in $expect"
+    echo "  session $n: trigger not reached within 30 s"
   fi
+  [[ $w -eq 0 && $where == "$expect"* ]]
 }
-after_start() { sleep 0.1; }  # the trigger for a kill in preparation (which takes > 0.3 s)
-after_checkpoint() { has_file "$r2/checkpoint.h5" && sleep 0.15; }
+# Triggers: just after the start, for a kill in preparation; a fraction of the way into
+# consolidation, as timed in R1 (late enough for the engine to have reordered its particles since
+# the stage began, which a resumed run must not notice). The machine's speed varies, so a kill that
+# misses consolidation starts R2 again, earlier.
+after_start() { sleep 0.03; }
+into_consolidation() { has_file "$r2/checkpoint.h5" && sleep "$cons_delay"; }
 t0=$(now_ms)
-kill_session 1 1 preparation after_start
-kill_session 2 1 consolidation after_checkpoint
-kill_session 3 2 shear rows_over "$r2/timeseries.csv" 5
-rows3=$(($(wc -l < "$r2/timeseries.csv" 2> /dev/null || echo 1) - 1))
+for percent in 50 35 20; do
+  rm -rf R2
+  kills=0
+  ms=$((cons_ms * percent / 100))
+  cons_delay=$(printf '%d.%03d' $((ms / 1000)) $((ms % 1000)))
+  if kill_session 1 1 preparation after_start; then
+    pass "kill 1 landed in preparation"
+  else
+    fail "kill 1 landed elsewhere than in preparation"
+  fi
+  if kill_session 2 1 consolidation into_consolidation; then
+    pass "kill 2 landed in consolidation ($percent % of R1's consolidation time after it began)"
+    break
+  elif [[ $percent -eq 20 ]]; then
+    fail "kill 2 landed elsewhere than in consolidation, three times"
+  else
+    echo "kill 2 missed consolidation: R2 again from scratch"
+  fi
+done
+if kill_session 3 2 shear rows_over "$r2/timeseries.csv" 5; then
+  pass "kill 3 landed in shear"
+else
+  fail "kill 3 landed elsewhere than in shear"
+fi
+rows3=0
+[[ -e $r2/timeseries.csv ]] && rows3=$(($(wc -l < "$r2/timeseries.csv") - 1))
 target4=$((rows3 + 10 < 28 ? rows3 + 10 : 28))
-kill_session 4 1 shear rows_over "$r2/timeseries.csv" "$target4"
+if kill_session 4 1 shear rows_over "$r2/timeseries.csv" "$target4"; then
+  pass "kill 4 landed in shear"
+else
+  fail "kill 4 landed elsewhere than in shear"
+fi
 rc=0
 timeout "$limit" "$dem" study run-case "$study" --case "$case_a" --results R2 --threads 1 \
   > s5.stdout 2> s5.stderr || rc=$?
-echo "session 5 (--threads 1) ran to the end: $(resumed_at s5.stderr | sed 's/^$/started afresh/')"
+echo "session 5 (--threads 1) ran to the end; it had $(resumed_from s5.stderr)"
 if [[ $rc -eq 0 ]]; then
   pass "R2: after $kills kills, run-case finishes (exit 0); R2 took $(($(now_ms) - t0)) ms"
 else
   fail "R2: final run-case exit code $rc, expected 0; stderr: $(cat s5.stderr)"
 fi
 # The kills must have hit checkpoints written in the middle of a stage.
-r3=$(resumed_at s3.stderr) r4=$(resumed_at s4.stderr) r5=$(resumed_at s5.stderr)
+r3=$(resumed_at s3.stderr)
 if [[ $r3 == "resuming at stage consolidate, step "* && $(step_of "$r3") -gt 0 ]]; then
   pass "session 3 resumed from a checkpoint in the middle of consolidation ($r3)"
 else
   fail "session 3 did not resume in the middle of consolidation: \"$r3\""
 fi
 for k in 4 5; do
-  r_var=r$k
-  r=${!r_var}
+  r=$(resumed_at "s$k.stderr")
   if [[ $r == "resuming at stage shear, step "* && $(step_of "$r") -gt $shear_start ]]; then
     pass "session $k resumed from a checkpoint in the middle of shear ($r; shear began at step $shear_start)"
   else
@@ -226,12 +286,14 @@ done
 compare_outputs() {  # label, folder, folder
   local f same=0
   for f in "${outputs[@]}"; do
-    local h1 h2
-    h1=$(sha256sum < "$2/$f" 2> /dev/null | cut -c1-64 || true)
-    h2=$(sha256sum < "$3/$f" 2> /dev/null | cut -c1-64 || true)
     if [[ ! -s $2/$f || ! -s $3/$f ]]; then
       fail "$1: $f missing in $2 or $3"
-    elif [[ $h1 != "$h2" ]]; then
+      continue
+    fi
+    local h1 h2
+    h1=$(sha256sum < "$2/$f" | cut -c1-64)
+    h2=$(sha256sum < "$3/$f" | cut -c1-64)
+    if [[ $h1 != "$h2" ]]; then
       fail "$1: $f differs ($2: ${h1:0:16}, $3: ${h2:0:16})"
     else
       same=$((same + 1))
@@ -246,16 +308,18 @@ if grep -q '"state": "done"' "$r2/status.json" 2> /dev/null; then
 else
   fail "R2: status.json does not say done: $(cat "$r2/status.json" 2> /dev/null)"
 fi
-# A finished case is not run again, and its outputs stay as they are.
-before=$(tree_state "$r2")
+# A finished case is not run again, and its outputs stay as they are (only its lock file is
+# written, while the lock is held).
+before=$(tree_state "$r2" lock)
 rc=0
 timeout "$quick" "$dem" study run-case "$study" --case "$case_a" --results R2 > again.stdout \
   2> again.stderr || rc=$?
-if [[ $rc -eq 0 ]] && grep -q "already done" again.stderr && [[ $(tree_state "$r2") == "$before" ]]; then
+if [[ $rc -eq 0 ]] && grep -q "already done" again.stderr &&
+  [[ $(tree_state "$r2" lock) == "$before" ]]; then
   pass "run-case of a finished case: exit 0, \"already done\", nothing rewritten"
 else
   fail "run-case of a finished case: exit code $rc; $(cat again.stderr); folder $(
-    [[ $(tree_state "$r2") == "$before" ]] && echo unchanged || echo changed)"
+    [[ $(tree_state "$r2" lock) == "$before" ]] && echo unchanged || echo changed)"
 fi
 
 # --- study run, status, collect ------------------------------------------------------------------
@@ -398,6 +462,18 @@ else
   fail "lock: takeover run-case: exit code $rc, expected 0 with \"took over the stale lock\"; $(cat l4.stderr)"
 fi
 compare_outputs "pause, kill and takeover vs uninterrupted" R1/$case_a "L/$case_a"
+# In L, case B was run by `study run` while case A held its lock, with the specimen that A had
+# prepared and cached: the same results as in S (summary.json left out: it names the cache file).
+if grep -q '"from_cache"' "L/$case_b/summary.json" 2> /dev/null &&
+  ! grep -q '"from_cache"' "S/$case_b/summary.json" 2> /dev/null; then
+  same=1
+  for f in timeseries.csv final.h5 peak.h5 consolidated.h5 circles.csv porosity_map.csv; do
+    cmp -s "L/$case_b/$f" "S/$case_b/$f" || { fail "cached specimen: $case_b/$f differs between L and S"; same=0; }
+  done
+  [[ $same -eq 1 ]] && pass "a case on a cached specimen gives the same outputs as one that prepared it"
+else
+  echo "skip: not the case that L/$case_b used a cached specimen and S/$case_b did not"
+fi
 echo "lock checks took $(($(now_ms) - t0)) ms"
 
 # --- bad study files: exit code 2, the file and the JSON path on stderr, no results folder --------
@@ -500,7 +576,7 @@ submit_check() {  # folder, expected --array range, expected cases.txt
   else
     fail "submit --slurm into $1: no --array=$2 line or cases.txt is not \"$3\": $(cat "$script" "$1/slurm/cases.txt" 2> /dev/null)"
   fi
-  if grep -qF "sbatch $(realpath "$script")" submit.stdout; then
+  if grep -qE "^  sbatch /.*/$1/slurm/tiny\.sbatch\$" submit.stdout; then
     pass "submit --slurm prints the sbatch command"
   else
     fail "submit --slurm: no sbatch command on stdout: $(cat submit.stdout)"
