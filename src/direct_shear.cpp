@@ -196,6 +196,7 @@ struct RunState {
   nlohmann::json consolidated = nlohmann::json::object();
   double wall_seconds = 0;  ///< accumulated over all sessions of this case
   std::int64_t sessions = 0;
+  bool specimen_from_cache = false;  ///< only for the timing record (not saved: informative)
 };
 
 void save_checkpoint(const fs::path& dir, const std::string& hash, const RunState& st,
@@ -247,7 +248,8 @@ RunState load_run_state(const H5File& f) {
 
 /// The specimen: from the cache if there (and wanted), else generated (and cached).
 Particles prepare_specimen(const CaseConfig& c, const CaseRunOptions& opt, SpecimenReport& rep,
-                           nlohmann::json& report_json, Progress& progress) {
+                           nlohmann::json& report_json, bool& from_cache, Progress& progress) {
+  from_cache = false;
   const nlohmann::json key = specimen_key(c);
   const std::string hash = config_hash(key);
   fs::path cache;
@@ -257,8 +259,10 @@ Particles prepare_specimen(const CaseConfig& c, const CaseRunOptions& opt, Speci
     if (fs::exists(cache)) {
       H5File f(cache.string(), 'r');
       if (f.attr_string("/", "key") == key.dump()) {
+        // The report is that of the preparation itself: whether it came from the cache is not part
+        // of the (reproducible) results.
         report_json = nlohmann::json::parse(f.attr_string("/", "report"));
-        report_json["from_cache"] = cache.filename().string();
+        from_cache = true;
         rep.stats.d50 = report_json["d50_mm"].get<double>();
         rep.porosity_reached = report_json["porosity_reached"].get<double>();
         rep.count = report_json["count"].get<std::size_t>();
@@ -355,7 +359,9 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   if (st.stage == "prepare") {
     status("prepare", 0.0, "");
     nlohmann::json report;
-    Particles particles = prepare_specimen(c, opt, rep, report, progress);
+    bool from_cache = false;
+    Particles particles = prepare_specimen(c, opt, rep, report, from_cache, progress);
+    st.specimen_from_cache = from_cache;
     st.stages["prepare"] = report;
     sim = std::make_unique<Simulation>(c.engine, std::move(particles), make_shear_box(c.box));
     sim->set_time_step(c.timestep_safety * sim->critical_time_step());
@@ -364,8 +370,11 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   }
   const double dt = sim->time_step();
   sim->add_controller(make_servo(c));
+  // Solid area summed in id order: the engine's storage order depends on when the run was last
+  // resumed (it reorders every few neighbour builds), and the sum must not.
   double solid = 0.0;
-  for (double r : sim->particles().r) solid += std::numbers::pi * r * r;
+  for (const std::int32_t q : sim->index_by_id())
+    if (q >= 0) solid += std::numbers::pi * sim->particles().r[q] * sim->particles().r[q];
   const auto porosity = [&] { return 1.0 - solid / (L * platen_height(*sim)); };
 
   // --- consolidate -----------------------------------------------------------------------------
@@ -570,7 +579,7 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   if (st.stage != "done") st.wall_seconds += seconds_since(last_ckpt);
   const double particle_steps =
       static_cast<double>(sim->particles().size()) *
-      static_cast<double>(sim->step_count() + (prep.contains("from_cache") ? 0 : prep_steps));
+      static_cast<double>(sim->step_count() + (st.specimen_from_cache ? 0 : prep_steps));
   const nlohmann::json timing = {
       {"wall_seconds", st.wall_seconds},
       {"sessions", st.sessions},

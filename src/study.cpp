@@ -102,6 +102,10 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
     JsonNode sn = samples.child(key);
     if (!sn.is_object())
       sn.fail("expected a sample object (gradation_mm or library + name, porosity, seed)");
+    // The key names the sample in case ids and tables; a library entry is looked up by "name".
+    if (sn.has("library") && sn.has("name") && sn.raw()["name"] != key)
+      sn.child("name").fail(fmt::format(
+          "with a library, the sample's key (\"{}\") must equal its library name", key));
   }
   const nlohmann::json& sample_docs = samples.raw();
 

@@ -243,6 +243,11 @@ int study_run_case(const StudyOptions& o) {
   };
   try {
     run_direct_shear(sc->config, ro);
+  } catch (const InputError& e) {
+    st.state = "failed";
+    st.message = e.what();
+    write_status(cdir, st);
+    throw;  // exit code 2
   } catch (const UnphysicalState& e) {
     st.state = "failed";
     st.message = fmt::format("unphysical state: {}", e.what());

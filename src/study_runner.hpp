@@ -5,8 +5,9 @@
 //   study.json                 the study's name, file and expanded case list (guards the folder)
 //   <case>/...                 the case's outputs (see direct_shear.hpp), plus
 //   <case>/status.json         state (pending, running, done, failed), stage, progress, message
-//   <case>/lock                host and pid of the process running the case (stale locks of dead
-//                              processes on this host, or without heartbeat for 10 min, are taken)
+//   <case>/lock                host and pid of the process running the case, held with flock():
+//                              the kernel releases it when that process dies, so the lock of a
+//                              killed run is stale at once and the next run takes it over
 //   <case>/log.txt             the case's own output when run by `study run`
 //   specimens/                 prepared specimens, reused by every case of a sample and seed
 //   summary.csv, pivot_*.csv, timeseries/<case>.csv   written by collect

@@ -14,7 +14,7 @@
 #     of another study (or of another configuration, or of no study) is refused and left as it is;
 #   - help, and `study submit --slurm`.
 # All checks run; every failure is listed, then the exit code is 1. Runs in a temporary folder that
-# is removed on exit; takes about half a minute on a busy two-core machine.
+# is removed on exit; takes about 15 s on a busy two-core machine.
 set -euo pipefail
 
 if [[ $# -ne 2 ]]; then
@@ -42,6 +42,8 @@ forget() {  # pid: reaped, so no longer ours to kill
   bg_pids=("${keep[@]}")
 }
 trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
 cd "$work"
 
 failures=0
@@ -124,7 +126,8 @@ landed() {
   if [[ -e $d/summary.json ]]; then
     echo "end"
   elif [[ -e $d/timeseries.csv ]]; then
-    echo "shear ($(($(wc -l < "$d/timeseries.csv") - 1)) rows in timeseries.csv)"
+    local rows=$(($(wc -l < "$d/timeseries.csv") - 1))
+    echo "shear ($((rows < 0 ? 0 : rows)) rows in timeseries.csv)"
   elif [[ -e $d/consolidated.h5 ]]; then
     echo "end of consolidation"
   elif [[ -e $d/checkpoint.h5 ]]; then
@@ -212,7 +215,7 @@ kill_session() {
   where=$(landed "$r2")
   kills=$((kills + 1))
   echo "kill $kills: session $n (--threads $threads) killed after $(($(now_ms) - t_start)) ms" \
-    "(trigger: $*): it had reached $where; it had $(resumed_from "s$n.stderr")"
+    "(trigger: $*): it had reached $where (the session began: $(resumed_from "s$n.stderr"))"
   if [[ $w -eq 1 ]]; then
     echo "  session $n ended before its kill: $(tail -n 1 "s$n.stderr")"
   elif [[ $w -eq 2 ]]; then
@@ -262,7 +265,7 @@ fi
 rc=0
 timeout "$limit" "$dem" study run-case "$study" --case "$case_a" --results R2 --threads 1 \
   > s5.stdout 2> s5.stderr || rc=$?
-echo "session 5 (--threads 1) ran to the end; it had $(resumed_from s5.stderr)"
+echo "session 5 (--threads 1) ran to the end (the session began: $(resumed_from s5.stderr))"
 if [[ $rc -eq 0 ]]; then
   pass "R2: after $kills kills, run-case finishes (exit 0); R2 took $(($(now_ms) - t0)) ms"
 else
@@ -433,7 +436,8 @@ else
   fail "lock: lock or status.json changed by the second attempt (lock was \"$lock_before\")"
 fi
 if timeout "$quick" "$dem" study run "$study" --results L --jobs 2 --quiet > l3.stdout 2> l3.stderr &&
-  grep -q "case $case_a is running in another process: skipped" l3.stdout; then
+  grep -q "case $case_a is running in another process: skipped" l3.stdout &&
+  grep -q '"state": "done"' "L/$case_b/status.json" 2> /dev/null; then
   pass "lock: study run skips the locked case (and runs the other)"
 else
   fail "lock: study run did not skip the locked case: $(cat l3.stdout l3.stderr)"
