@@ -166,8 +166,10 @@ void Simulation::rebuild_neighbors() {
 void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
   const std::size_t n = p_.size();
   const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
+  const std::int32_t c_lo = pairs_.i_start[p_lo], c_hi = pairs_.i_start[p_hi];
   const double dt = dt_;
   const ContactConstants c = bb_;
+  const std::int32_t* __restrict ci = pairs_.i.data();
   const std::int32_t* __restrict cj = pairs_.j.data();
   double* __restrict fs = pairs_.fs.data();
   double* __restrict mom = pairs_.moment.data();
@@ -188,67 +190,49 @@ void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
   const double* __restrict rbar = pairs_.rbar.data();
   const double* __restrict inv_rbar2 = pairs_.inv_rbar2.data();
   const double half_inv_ks = c.half_inv_ks;
-  const std::int32_t* __restrict i_start = pairs_.i_start.data();
   double e_slip = 0.0, e_roll = 0.0;
-  // Contacts are sorted by i: particle i's state is loaded once for its contacts and its own
-  // force is summed in registers, then added once (a fixed order: the contacts where i is j,
-  // earlier in the list, first; then this sum).
-  for (std::size_t i = p_lo; i < p_hi; ++i) {
-    const std::int32_t k0 = i_start[i], k1 = i_start[i + 1];
-    if (k0 == k1) continue;
-    const double xi = x[i], yi = y[i], ri = r[i], vxi = vx[i], vyi = vy[i], wi = w[i];
-    double fxi = 0.0, fyi = 0.0, ti = 0.0, dfxi = 0.0, dfyi = 0.0, dti = 0.0;
-    for (std::int32_t k = k0; k < k1; ++k) {
-      const std::int32_t j = cj[k];
-      const double dx = x[j] - xi, dy = y[j] - yi;
-      const double rsum = ri + r[j];
-      const double d2 = dx * dx + dy * dy;
-      if (d2 > rsum * rsum || d2 == 0.0) {
-        // Not touching: no force, and the history is reset. Energy left in the shear and rolling
-        // springs of a contact that just opened is lost to friction.
-        const double f0 = fs[k], m0 = mom[k];
-        e_slip += f0 * f0 * half_inv_ks;
-        e_roll += m0 * m0 * half_inv_ks * inv_rbar2[k];
-        fs[k] = 0.0;
-        mom[k] = 0.0;
-        fn[k] = 0.0;
-        continue;
-      }
-      const double dist = std::sqrt(d2);
-      const double inv = 1.0 / dist;
-      const Vec2 nrm{dx * inv, dy * inv};
-      const double m_eff = c.dashpots ? 1.0 / (inv_m[i] + inv_m[j]) : 0.0;
-      ContactHistory h{fs[k], mom[k]};
-      const ContactResult res =
-          evaluate_contact(c, nrm, rsum - dist, Vec2{vx[j] - vxi, vy[j] - vyi}, wi, w[j], ri, r[j],
-                           rbar[k], inv_rbar2[k], m_eff, dt, h);
-      fs[k] = h.shear_force;
-      mom[k] = h.moment;
-      fn[k] = res.normal_force;
-      fxi -= res.force_on_j.x;
-      fyi -= res.force_on_j.y;
-      ti += res.torque_i;
-      ax[j] += res.force_on_j.x;
-      ay[j] += res.force_on_j.y;
-      at[j] += res.torque_j;
-      e_slip += res.slip_energy;
-      e_roll += res.rolling_energy;
-      if (c.dashpots) {
-        dfxi -= res.dashpot_on_j.x;
-        dfyi -= res.dashpot_on_j.y;
-        dti -= ri * res.dashpot_torque;
-        dx_[j] += res.dashpot_on_j.x;
-        dy_[j] += res.dashpot_on_j.y;
-        dtq[j] -= r[j] * res.dashpot_torque;
-      }
+  for (std::int32_t k = c_lo; k < c_hi; ++k) {
+    const std::int32_t i = ci[k], j = cj[k];
+    const double dx = x[j] - x[i], dy = y[j] - y[i];
+    const double rsum = r[i] + r[j];
+    const double d2 = dx * dx + dy * dy;
+    if (d2 > rsum * rsum || d2 == 0.0) {
+      // Not touching: no force, and the history is reset. Energy left in the shear and rolling
+      // springs of a contact that just opened is lost to friction.
+      const double f0 = fs[k], m0 = mom[k];
+      e_slip += f0 * f0 * half_inv_ks;
+      e_roll += m0 * m0 * half_inv_ks * inv_rbar2[k];
+      fs[k] = 0.0;
+      mom[k] = 0.0;
+      fn[k] = 0.0;
+      continue;
     }
-    ax[i] += fxi;
-    ay[i] += fyi;
-    at[i] += ti;
+    const double dist = std::sqrt(d2);
+    const double inv = 1.0 / dist;
+    const Vec2 nrm{dx * inv, dy * inv};
+    const double m_eff = c.dashpots ? 1.0 / (inv_m[i] + inv_m[j]) : 0.0;
+    ContactHistory h{fs[k], mom[k]};
+    const ContactResult res =
+        evaluate_contact(c, nrm, rsum - dist, Vec2{vx[j] - vx[i], vy[j] - vy[i]}, w[i], w[j], r[i],
+                         r[j], rbar[k], inv_rbar2[k], m_eff, dt, h);
+    fs[k] = h.shear_force;
+    mom[k] = h.moment;
+    fn[k] = res.normal_force;
+    ax[i] -= res.force_on_j.x;
+    ay[i] -= res.force_on_j.y;
+    at[i] += res.torque_i;
+    ax[j] += res.force_on_j.x;
+    ay[j] += res.force_on_j.y;
+    at[j] += res.torque_j;
+    e_slip += res.slip_energy;
+    e_roll += res.rolling_energy;
     if (c.dashpots) {
-      dx_[i] += dfxi;
-      dy_[i] += dfyi;
-      dtq[i] += dti;
+      dx_[i] -= res.dashpot_on_j.x;
+      dy_[i] -= res.dashpot_on_j.y;
+      dtq[i] -= r[i] * res.dashpot_torque;
+      dx_[j] += res.dashpot_on_j.x;
+      dy_[j] += res.dashpot_on_j.y;
+      dtq[j] -= r[j] * res.dashpot_torque;
     }
   }
   energy = {e_slip, e_roll, 0.0};

@@ -38,7 +38,7 @@ struct EngineParams {
   double local_damping = 0.7;   ///< alpha, Cundall's local damping coefficient [-]
   Vec2 gravity{0.0, 0.0};       ///< g [m/s^2]
   double mass_scale = 1.0;      ///< inertial mass multiplier (1: none; explicit, recorded option)
-  double skin_fraction = 0.02;  ///< Verlet skin as a fraction of the smallest radius [-]
+  double skin_fraction = 0.1;  ///< Verlet skin as a fraction of the smallest radius [-]
 };
 
 /// Cumulative energy terms [J per m thickness]. `kinetic` and `strain` are states; the others are
