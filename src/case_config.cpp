@@ -92,16 +92,7 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
   c.engine.density = require_positive(root, "density", root.number_or("density", c.engine.density));
   if (root.has("contact")) {
     JsonNode ct = root.child("contact");
-    if (!ct.is_object()) ct.fail("expected an object with ball_ball and ball_wall");
-    if (ct.has("ball_ball")) {
-      JsonNode bb = ct.child("ball_ball");
-      c.engine.contact.ball_ball = parse_contact_params(bb, c.engine.contact.ball_ball);
-    }
-    if (ct.has("ball_wall")) {
-      JsonNode bw = ct.child("ball_wall");
-      c.engine.contact.ball_wall = parse_contact_params(bw, c.engine.contact.ball_wall);
-    }
-    ct.finish();
+    c.engine.contact = parse_contact_model(ct, c.engine.contact);
   }
   c.engine.local_damping = root.number_or("local_damping", c.engine.local_damping);
   if (!(c.engine.local_damping >= 0.0 && c.engine.local_damping < 1.0))

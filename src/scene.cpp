@@ -30,6 +30,21 @@ ContactParams parse_contact_params(JsonNode& n, const ContactParams& d) {
   return c;
 }
 
+ContactModel parse_contact_model(JsonNode& n, const ContactModel& defaults) {
+  if (!n.is_object()) n.fail("expected an object with ball_ball and ball_wall");
+  ContactModel m = defaults;
+  if (n.has("ball_ball")) {
+    JsonNode bb = n.child("ball_ball");
+    m.ball_ball = parse_contact_params(bb, defaults.ball_ball);
+  }
+  if (n.has("ball_wall")) {
+    JsonNode bw = n.child("ball_wall");
+    m.ball_wall = parse_contact_params(bw, defaults.ball_wall);
+  }
+  n.finish();
+  return m;
+}
+
 nlohmann::json contact_params_json(const ContactParams& c) {
   return {{"normal_stiffness", c.normal_stiffness},
           {"shear_stiffness", c.shear_stiffness},
@@ -102,16 +117,7 @@ Scene parse_scene(const nlohmann::json& doc, const std::string& file) {
   s.engine.density = require_positive(root, "density", root.number_or("density", 2670.0));
   if (root.has("contact")) {
     JsonNode c = root.child("contact");
-    if (!c.is_object()) c.fail("expected an object with ball_ball and ball_wall");
-    if (c.has("ball_ball")) {
-      JsonNode bb = c.child("ball_ball");
-      s.engine.contact.ball_ball = parse_contact_params(bb, s.engine.contact.ball_ball);
-    }
-    if (c.has("ball_wall")) {
-      JsonNode bw = c.child("ball_wall");
-      s.engine.contact.ball_wall = parse_contact_params(bw, s.engine.contact.ball_wall);
-    }
-    c.finish();
+    s.engine.contact = parse_contact_model(c, s.engine.contact);
   }
   s.engine.local_damping = root.number_or("local_damping", 0.7);
   if (!(s.engine.local_damping >= 0.0 && s.engine.local_damping < 1.0))

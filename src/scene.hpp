@@ -41,6 +41,8 @@ nlohmann::json resolved_scene_json(const Scene& s);
 /// Contact parameters from a JSON object (shared with case files).
 class JsonNode;
 ContactParams parse_contact_params(JsonNode& n, const ContactParams& defaults);
+/// The "contact" object: {"ball_ball": {...}, "ball_wall": {...}}, each optional.
+ContactModel parse_contact_model(JsonNode& n, const ContactModel& defaults);
 nlohmann::json contact_params_json(const ContactParams& c);
 
 /// Reads particles from CSV with a header holding x,y,r and optionally vx,vy,omega [SI].

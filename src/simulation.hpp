@@ -33,11 +33,11 @@
 namespace gs {
 
 struct EngineParams {
-  double density = 2670.0;      ///< rho [kg/m^3]
-  ContactModel contact{};       ///< ball-ball and ball-wall contact parameters
-  double local_damping = 0.7;   ///< alpha, Cundall's local damping coefficient [-]
-  Vec2 gravity{0.0, 0.0};       ///< g [m/s^2]
-  double mass_scale = 1.0;      ///< inertial mass multiplier (1: none; explicit, recorded option)
+  double density = 2670.0;     ///< rho [kg/m^3]
+  ContactModel contact{};      ///< ball-ball and ball-wall contact parameters
+  double local_damping = 0.7;  ///< alpha, Cundall's local damping coefficient [-]
+  Vec2 gravity{0.0, 0.0};      ///< g [m/s^2]
+  double mass_scale = 1.0;     ///< inertial mass multiplier (1: none; explicit, recorded option)
   double skin_fraction = 0.1;  ///< Verlet skin as a fraction of the smallest radius [-]
 };
 
