@@ -271,11 +271,24 @@ int study_run_case(const StudyOptions& o) {
 
 namespace {
 
+/// Estimated work of a case (particles x shear steps, from the gradation and the time step):
+/// orders the queue and scales the time of finished cases into an ETA for the others.
+double case_cost(const StudyCase& c) {
+  const CaseConfig& k = c.config;
+  const double area_mm2 = (1.0 - k.specimen.porosity) * k.box.length * k.box.height * 1e6;
+  const double n = k.specimen.gradation.expected_count(area_mm2);
+  const double rmin = 0.5e-3 * k.specimen.gradation.diameter_mm.front();
+  const double m = k.engine.density * k.engine.mass_scale * M_PI * rmin * rmin;
+  const double dt =
+      k.timestep_safety * std::sqrt(m / (2.0 * k.engine.contact.ball_ball.shear_stiffness));
+  return n * (k.shear_displacement / k.shear_speed) / dt;
+}
+
 std::string status_table(const Study& s, const fs::path& dir, double* eta_out, int jobs) {
   std::string out =
       fmt::format("{:<24} {:<11} {:<12} {:>7}  {}\n", "case", "state", "stage", "done", "detail");
   std::map<std::string, std::pair<double, int>> sample_time;  // sample -> (sum wall s, n)
-  double remaining = 0.0;
+  double remaining = 0.0, done_seconds = 0.0, done_cost = 0.0;
   int unknown = 0;
   std::vector<std::pair<const StudyCase*, CaseStatus>> rows;
   for (const auto& c : s.cases) {
@@ -287,6 +300,8 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
         auto& e = sample_time[c.config.sample];
         e.first += t.value("wall_seconds", 0.0);
         e.second += 1;
+        done_seconds += t.value("wall_seconds", 0.0);
+        done_cost += case_cost(c);
       }
     }
   }
@@ -300,6 +315,8 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
     const auto it = sample_time.find(c->config.sample);
     if (it != sample_time.end() && it->second.second > 0)
       remaining += (1.0 - f) * it->second.first / it->second.second;
+    else if (done_cost > 0.0)  // no finished case of this sample: scale by the estimated work
+      remaining += (1.0 - f) * case_cost(*c) * done_seconds / done_cost;
     else if (st.state == "running" && f > 0.02 && st.started > 0)
       remaining += (now_epoch() - st.started) * (1.0 - f) / f;
     else
@@ -419,17 +436,8 @@ int study_run(const StudyOptions& o) {
   }
   // Longest cases first (particles x steps, from the gradation and the time step), so that the
   // last case to finish is a short one.
-  const auto cost = [](const StudyCase* c) {
-    const CaseConfig& k = c->config;
-    const double area_mm2 = (1.0 - k.specimen.porosity) * k.box.length * k.box.height * 1e6;
-    const double n = k.specimen.gradation.expected_count(area_mm2);
-    const double rmin = 0.5e-3 * k.specimen.gradation.diameter_mm.front();
-    const double m = k.engine.density * k.engine.mass_scale * M_PI * rmin * rmin;
-    const double dt =
-        k.timestep_safety * std::sqrt(m / (2.0 * k.engine.contact.ball_ball.shear_stiffness));
-    return n * (k.shear_displacement / k.shear_speed) / dt;
-  };
-  std::stable_sort(queue.begin(), queue.end(), [&](auto a, auto b) { return cost(a) > cost(b); });
+  std::stable_sort(queue.begin(), queue.end(),
+                   [&](auto a, auto b) { return case_cost(*a) > case_cost(*b); });
   int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : cores);
   jobs = std::max(1, std::min<int>(jobs, static_cast<int>(queue.size())));
   const int threads = o.threads > 0
