@@ -202,7 +202,7 @@ struct RunState {
 void save_checkpoint(const fs::path& dir, const std::string& hash, const RunState& st,
                      const Simulation& sim) {
   const fs::path path = dir / "checkpoint.h5", tmp = dir / "checkpoint.h5.tmp";
-  {
+  try {
     H5File f(tmp.string(), 'w');
     f.attr("/", "config_hash", hash);
     f.attr("/", "stage", st.stage);
@@ -215,6 +215,10 @@ void save_checkpoint(const fs::path& dir, const std::string& hash, const RunStat
     f.attr("/", "consolidated", st.consolidated.dump());
     save_simulation(f, "/state", sim);
     f.flush();
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(tmp, ec);  // the old checkpoint stays; no partial new one
+    throw;
   }
   fs::rename(tmp, path);  // atomic: a kill leaves the old or the new checkpoint
 }

@@ -8,7 +8,7 @@ namespace gs {
 namespace {
 
 void check(herr_t s, const std::string& what) {
-  if (s < 0) throw std::runtime_error("HDF5: " + what);
+  if (s < 0) throw std::runtime_error(what);
 }
 
 }  // namespace
@@ -33,7 +33,7 @@ H5File::~H5File() {
 }
 
 void H5File::flush() {
-  check(H5Fflush(file_, H5F_SCOPE_GLOBAL), path_ + ": flush");
+  check(H5Fflush(file_, H5F_SCOPE_GLOBAL), path_ + ": cannot write the file (disk full?)");
 }
 
 void H5File::group(const std::string& name) {

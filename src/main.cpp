@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include <fmt/format.h>
+#include <hdf5.h>
 #include <CLI/CLI.hpp>
 
 #include "bench.hpp"
@@ -82,6 +83,9 @@ int run_case(const RunOptions& o, const std::string& cmdline) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // HDF5's exit handler would try to flush files whose close failed (a full disk) and crash;
+  // every file is closed by its owner, so the handler has nothing to do.
+  H5dont_atexit();
   CLI::App app{"granshear: 2D DEM direct shear tests with rolling resistance"};
   app.set_version_flag("--version", fmt::format("granshear {} ({})", gs::kVersion, gs::kGitCommit));
   app.require_subcommand(1);

@@ -87,6 +87,17 @@ void write_snapshot(const std::string& base, const Simulation& sim, const std::s
             [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
 
   const std::string h5path = base + ".h5", tmp = base + ".h5.tmp";
+  // A failed write (a full disk) leaves no partial file behind, under either name.
+  struct RemoveOnError {
+    std::string a, b;
+    bool armed = true;
+    ~RemoveOnError() {
+      if (!armed) return;
+      std::error_code ec;
+      std::filesystem::remove(a, ec);
+      std::filesystem::remove(b, ec);
+    }
+  } guard{tmp, base + ".xdmf.tmp"};
   {
     H5File f(tmp, 'w');
     f.group("/particles");
@@ -196,6 +207,7 @@ void write_snapshot(const std::string& base, const Simulation& sim, const std::s
   }
   std::filesystem::rename(tmp, h5path);
   std::filesystem::rename(base + ".xdmf.tmp", base + ".xdmf");
+  guard.armed = false;
 }
 
 }  // namespace gs
