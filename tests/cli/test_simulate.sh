@@ -28,6 +28,8 @@ fail() {
 pass() {
   echo "ok: $*"
 }
+# shellcheck source=tests/cli/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 python=/usr/bin/python3
 have_python=0
@@ -144,24 +146,7 @@ bad() {  # name, text expected on stderr (the JSON path), scene text
   local rc=0
   "$dem" simulate "bad_$name.json" --out "$out" --threads 1 --quiet > "bad_$name.stdout" \
     2> "bad_$name.stderr" || rc=$?
-  local ok=1
-  if [[ $rc -ne 2 ]]; then
-    fail "$name: exit code $rc, expected 2"
-    ok=0
-  fi
-  if ! grep -qF -- "$expect" "bad_$name.stderr"; then
-    fail "$name: stderr does not name \"$expect\"; it says: $(cat "bad_$name.stderr")"
-    ok=0
-  fi
-  if ! grep -qF -- "bad_$name.json" "bad_$name.stderr"; then
-    fail "$name: stderr does not name the file bad_$name.json; it says: $(cat "bad_$name.stderr")"
-    ok=0
-  fi
-  if [[ -e "$out" ]]; then
-    fail "$name: the output folder $out was created"
-    ok=0
-  fi
-  if [[ $ok -eq 1 ]]; then pass "$name: exit 2, \"$expect\" on stderr, nothing created"; fi
+  expect_rejected "$name" "$expect" "bad_$name.json" "$out" "$rc" "bad_$name.stderr"
 }
 
 bad malformed_json "malformed JSON" "{\"contact\": {$bb, $bw}, $one, $times"

@@ -54,6 +54,8 @@ fail() {
 pass() {
   echo "ok: $*"
 }
+# shellcheck source=tests/cli/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 # Every foreground run is bounded, so that a check the program fails to make cannot make the
 # script exceed its time budget; the waits for background runs are bounded too.
@@ -487,24 +489,7 @@ bad() {  # name, text expected on stderr (the JSON path), study text
   local rc=0
   timeout "$quick" "$dem" study run "bad_$name.json" --results "$out" --quiet \
     > "bad_$name.stdout" 2> "bad_$name.stderr" || rc=$?
-  local ok=1
-  if [[ $rc -ne 2 ]]; then
-    fail "$name: exit code $rc, expected 2"
-    ok=0
-  fi
-  if ! grep -qF -- "$expect" "bad_$name.stderr"; then
-    fail "$name: stderr does not name \"$expect\"; it says: $(cat "bad_$name.stderr")"
-    ok=0
-  fi
-  if ! grep -qF -- "bad_$name.json" "bad_$name.stderr"; then
-    fail "$name: stderr does not name the file bad_$name.json; it says: $(cat "bad_$name.stderr")"
-    ok=0
-  fi
-  if [[ -e "$out" ]]; then
-    fail "$name: the results folder $out was created"
-    ok=0
-  fi
-  if [[ $ok -eq 1 ]]; then pass "$name: exit 2, \"$expect\" on stderr, nothing created"; fi
+  expect_rejected "$name" "$expect" "bad_$name.json" "$out" "$rc" "bad_$name.stderr"
 }
 top="\"name\": \"bad\", $base, $samples"
 bad malformed_json "malformed JSON" "{$top, $matrix"
