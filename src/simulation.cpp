@@ -117,7 +117,9 @@ void Simulation::rebuild_wall_list() {
   wcon_.rebuild(cp, cw);
   wall_ref_.resize(walls_.size());
   for (std::size_t k = 0; k < walls_.size(); ++k) wall_ref_[k] = walls_[k].a;
-  wall_particle_disp_ = -std::sqrt(max_disp2_);  // displacement before this build does not count
+  // A particle's travel since this build is at most its travel since the pair build (bounded by
+  // the running maximum) plus the distance it had already gone then: count that distance once.
+  wall_particle_disp_ = std::sqrt(max_disp2_);
 }
 
 void Simulation::rebuild_neighbors() {

@@ -4,6 +4,10 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <set>
+#include <utility>
+
+#include "neighbor_search.hpp"
 #include "shear_box.hpp"
 #include "specimen.hpp"
 
@@ -66,6 +70,49 @@ TEST(Determinism, SameBitsForOneTwoAndFourThreads) {
 TEST(Determinism, SameBitsForTwoRunsInARow) {
   const std::int64_t steps = 3000;
   EXPECT_EQ(sheared_hash(2, steps), sheared_hash(2, steps));
+}
+
+TEST(NeighborLists, NoTouchingPairOrWallContactIsEverMissing) {
+  // The Verlet criteria (half the skin for pairs, particle + wall travel for the wall list) must
+  // keep every touching pair and every touching ball-wall contact in the lists: checked against a
+  // brute-force search every 25 steps of a fast shear with the servo on.
+  omp_set_num_threads(2);
+  const Packed& k = packed();
+  EngineParams e = k.engine;
+  e.skin_fraction = 0.05;  // a thin skin: many rebuilds of both lists
+  Simulation sim(e, k.p, make_shear_box(k.box));
+  sim.set_time_step(0.3 * sim.critical_time_step());
+  PlatenServo servo;
+  servo.target_force = 150e3 * k.box.length;
+  sim.add_controller(servo);
+  set_upper_box_velocity(sim.walls(), 0.25);
+  std::size_t checked_pairs = 0, checked_walls = 0;
+  for (int round = 0; round < 120; ++round) {
+    sim.run(25);
+    const Particles& p = sim.particles();
+    const PairCandidates touching = find_pair_candidates_brute_force(p, 0.0);
+    const PairContacts& pc = sim.pair_contacts();
+    std::set<std::pair<std::int32_t, std::int32_t>> listed;
+    for (std::size_t q = 0; q < pc.size(); ++q) listed.insert({pc.i[q], pc.j[q]});
+    for (std::size_t q = 0; q < touching.i.size(); ++q) {
+      ASSERT_TRUE(listed.count({touching.i[q], touching.j[q]}))
+          << "pair missing at step " << sim.step_count();
+      ++checked_pairs;
+    }
+    std::vector<std::int32_t> wp, ww;
+    find_wall_candidates(p, sim.walls(), 0.0, wp, ww);
+    const WallContacts& wc = sim.wall_contacts();
+    std::set<std::pair<std::int32_t, std::int32_t>> wlisted;
+    for (std::size_t q = 0; q < wc.size(); ++q) wlisted.insert({wc.p[q], wc.w[q]});
+    for (std::size_t q = 0; q < wp.size(); ++q) {
+      ASSERT_TRUE(wlisted.count({wp[q], ww[q]}))
+          << "wall contact missing at step " << sim.step_count();
+      ++checked_walls;
+    }
+  }
+  EXPECT_GT(sim.neighbor_builds(), 5);
+  EXPECT_GT(checked_pairs, 100000u);
+  EXPECT_GT(checked_walls, 5000u);
 }
 
 TEST(Determinism, SpecimenSameSeedSameBitsDifferentSeedDiffers) {
