@@ -1,5 +1,14 @@
-# Shared assertions of the command-line tests; sourced by tests/cli/test_*.sh, which define
-# fail() and pass().
+# Shared helpers of the command-line tests; sourced by tests/cli/test_*.sh.
+
+# Failures are counted (each script exits non-zero at the end if any), passes only reported.
+failures=0
+fail() {
+  echo "FAIL: $*" >&2
+  failures=$((failures + 1))
+}
+pass() {
+  echo "ok: $*"
+}
 
 # expect_rejected NAME EXPECT INPUT_FILE OUTPUT_PATH EXIT_CODE STDERR_FILE
 # Checks what every rejected input must give: exit code 2, a message naming the input file and
