@@ -8,6 +8,9 @@
 # run; every failure is listed, then the exit code is 1. Runs in a temporary folder that is
 # removed on exit; takes a few seconds.
 set -euo pipefail
+# Before any cd: the helpers sit beside this script.
+# shellcheck source=tests/cli/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 if [[ $# -ne 2 ]]; then
   echo "usage: $0 <path-to-dem> <source-dir>" >&2
@@ -25,8 +28,6 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 
-# shellcheck source=tests/cli/lib.sh
-source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 python=/usr/bin/python3
 have_python=0

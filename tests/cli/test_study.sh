@@ -16,6 +16,9 @@
 # All checks run; every failure is listed, then the exit code is 1. Runs in a temporary folder that
 # is removed on exit; takes about 15 s on a busy two-core machine.
 set -euo pipefail
+# Before any cd: the helpers sit beside this script.
+# shellcheck source=tests/cli/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 if [[ $# -ne 2 ]]; then
   echo "usage: $0 <path-to-dem> <source-dir>" >&2
@@ -46,8 +49,6 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 cd "$work"
 
-# shellcheck source=tests/cli/lib.sh
-source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 # Every foreground run is bounded, so that a check the program fails to make cannot make the
 # script exceed its time budget; the waits for background runs are bounded too.
