@@ -1,5 +1,7 @@
 #include "simulation.hpp"
 
+#include "pair_kernel.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -168,97 +170,85 @@ void Simulation::rebuild_neighbors() {
 void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
   const std::size_t n = p_.size();
   const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
-  const std::int32_t c_lo = pairs_.i_start[p_lo], c_hi = pairs_.i_start[p_hi];
-  const double dt = dt_;
-  const ContactConstants c = bb_;
-  const std::int32_t* __restrict ci = pairs_.i.data();
-  const std::int32_t* __restrict cj = pairs_.j.data();
-  double* __restrict fs = pairs_.fs.data();
-  double* __restrict mom = pairs_.moment.data();
-  double* __restrict fn = pairs_.fn.data();
-  const double* __restrict x = p_.x.data();
-  const double* __restrict y = p_.y.data();
-  const double* __restrict vx = p_.vx.data();
-  const double* __restrict vy = p_.vy.data();
-  const double* __restrict w = p_.w.data();
-  const double* __restrict r = p_.r.data();
-  const double* __restrict inv_m = p_.inv_m.data();
-  double* __restrict ax = p_.fx.data();
-  double* __restrict ay = p_.fy.data();
-  double* __restrict at = p_.t.data();
-  double* __restrict dx_ = dash_fx_.data();
-  double* __restrict dy_ = dash_fy_.data();
-  double* __restrict dtq = dash_t_.data();
-  const double* __restrict rbar = pairs_.rbar.data();
-  const double* __restrict inv_rbar2 = pairs_.inv_rbar2.data();
-  const double half_inv_ks = c.half_inv_ks;
-  double e_slip = 0.0, e_roll = 0.0;
-  for (std::int32_t k = c_lo; k < c_hi; ++k) {
-    const std::int32_t i = ci[k], j = cj[k];
-    const double dx = x[j] - x[i], dy = y[j] - y[i];
-    const double rsum = r[i] + r[j];
-    const double d2 = dx * dx + dy * dy;
-    if (d2 > rsum * rsum || d2 == 0.0) {
-      // Not touching: no force, and the history is reset. Energy left in the shear and rolling
-      // springs of a contact that just opened is lost to friction.
-      const double f0 = fs[k], m0 = mom[k];
-      e_slip += f0 * f0 * half_inv_ks;
-      e_roll += m0 * m0 * half_inv_ks * inv_rbar2[k];
-      fs[k] = 0.0;
-      mom[k] = 0.0;
-      fn[k] = 0.0;
-      continue;
-    }
-    const double dist = std::sqrt(d2);
-    const double inv = 1.0 / dist;
-    const Vec2 nrm{dx * inv, dy * inv};
-    const double m_eff = c.dashpots ? 1.0 / (inv_m[i] + inv_m[j]) : 0.0;
-    ContactHistory h{fs[k], mom[k]};
-    const ContactResult res =
-        evaluate_contact(c, nrm, rsum - dist, Vec2{vx[j] - vx[i], vy[j] - vy[i]}, w[i], w[j], r[i],
-                         r[j], rbar[k], inv_rbar2[k], m_eff, dt, h);
-    fs[k] = h.shear_force;
-    mom[k] = h.moment;
-    fn[k] = res.normal_force;
-    ax[i] -= res.force_on_j.x;
-    ay[i] -= res.force_on_j.y;
-    at[i] += res.torque_i;
-    ax[j] += res.force_on_j.x;
-    ay[j] += res.force_on_j.y;
-    at[j] += res.torque_j;
-    e_slip += res.slip_energy;
-    e_roll += res.rolling_energy;
-    if (c.dashpots) {
-      dx_[i] -= res.dashpot_on_j.x;
-      dy_[i] -= res.dashpot_on_j.y;
-      dtq[i] -= r[i] * res.dashpot_torque;
-      dx_[j] += res.dashpot_on_j.x;
-      dy_[j] += res.dashpot_on_j.y;
-      dtq[j] -= r[j] * res.dashpot_torque;
-    }
-  }
-  energy = {e_slip, e_roll, 0.0};
+  PairKernelData d;
+  d.ci = pairs_.i.data();
+  d.cj = pairs_.j.data();
+  d.fs = pairs_.fs.data();
+  d.moment = pairs_.moment.data();
+  d.fn = pairs_.fn.data();
+  d.rbar = pairs_.rbar.data();
+  d.inv_rbar2 = pairs_.inv_rbar2.data();
+  d.x = p_.x.data();
+  d.y = p_.y.data();
+  d.vx = p_.vx.data();
+  d.vy = p_.vy.data();
+  d.w = p_.w.data();
+  d.r = p_.r.data();
+  d.inv_m = p_.inv_m.data();
+  // Bands of one parity write disjoint particle ranges: even bands into the particle arrays,
+  // odd bands into the second set, added at the end of the phase.
+  const bool odd = (band & 1) != 0;
+  d.acc = odd ? acc_odd_.data() : acc_even_.data();
+  d.dash_fx = odd ? odd_dash_fx_.data() : dash_fx_.data();
+  d.dash_fy = odd ? odd_dash_fy_.data() : dash_fy_.data();
+  d.dash_t = odd ? odd_dash_t_.data() : dash_t_.data();
+  d.c = bb_;
+  d.dt = dt_;
+  const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], pairs_.i_start[p_hi]);
+  energy = {e.slip, e.rolling, 0.0};
 }
 
 void Simulation::compute_pair_forces() {
+  // Band b holds the contacts whose particle i lies in [b B, (b + 1) B); their particle j lies
+  // below (b + 2) B. Two bands of the same parity therefore never write the same particle, and
+  // every particle receives contributions from at most one even and one odd band. Each set of
+  // bands accumulates into its own arrays, so all bands run at once, each particle's sums are
+  // taken in contact order within one band, and the two are added at the end (a + b == b + a):
+  // the same bits for any thread count. Threads take contiguous runs of bands, and the same
+  // particles in the zeroing and combining passes and in the integration (cache locality).
   const std::size_t n = p_.size();
-  std::fill(p_.fx.begin(), p_.fx.end(), 0.0);
-  std::fill(p_.fy.begin(), p_.fy.end(), 0.0);
-  std::fill(p_.t.begin(), p_.t.end(), 0.0);
   dashpots_ = bb_.dashpots || bw_.dashpots;
+  for (auto* v : {&acc_even_, &acc_odd_})
+    if (v->size() != 4 * n) v->assign(4 * n, 0.0);
   if (dashpots_) {
-    dash_fx_.assign(n, 0.0);
-    dash_fy_.assign(n, 0.0);
-    dash_t_.assign(n, 0.0);
+    for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
+      if (v->size() != n) v->assign(n, 0.0);
   }
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
-  for (std::int64_t parity = 0; parity < 2; ++parity) {
-    const std::int64_t count = (nbands - parity + 1) / 2;
-#pragma omp parallel for schedule(static, 1) if (count > 1)
-    for (std::int64_t q = 0; q < count; ++q) {
-      const std::int64_t b = 2 * q + parity;
+  const std::int64_t nb = num_blocks(n);
+  const bool dash = dashpots_;
+#pragma omp parallel if (nbands > 1)
+  {
+#pragma omp for schedule(static)
+    for (std::int64_t b = 0; b < nb; ++b) {
+      const std::size_t lo = static_cast<std::size_t>(b * kBlock);
+      const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
+      for (auto* v : {&acc_even_, &acc_odd_})
+        std::fill(v->begin() + 4 * lo, v->begin() + 4 * hi, 0.0);
+      if (dash)
+        for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
+          std::fill(v->begin() + lo, v->begin() + hi, 0.0);
+    }
+#pragma omp for schedule(static)
+    for (std::int64_t b = 0; b < nbands; ++b)
       pair_band(static_cast<std::size_t>(b), block_scratch_[b]);
+#pragma omp for schedule(static)
+    for (std::int64_t b = 0; b < nb; ++b) {
+      const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
+      const double* __restrict e = acc_even_.data();
+      const double* __restrict o = acc_odd_.data();
+      for (std::int64_t q = lo; q < hi; ++q) {
+        p_.fx[q] = e[4 * q] + o[4 * q];
+        p_.fy[q] = e[4 * q + 1] + o[4 * q + 1];
+        p_.t[q] = e[4 * q + 2] + o[4 * q + 2];
+      }
+      if (dash)
+        for (std::int64_t q = lo; q < hi; ++q) {
+          dash_fx_[q] += odd_dash_fx_[q];
+          dash_fy_[q] += odd_dash_fy_[q];
+          dash_t_[q] += odd_dash_t_[q];
+        }
     }
   }
   for (const auto& e : block_scratch_) {

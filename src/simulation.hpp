@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "aligned.hpp"
 #include "contact_list.hpp"
 #include "contact_params.hpp"
 #include "particles.hpp"
@@ -181,7 +182,11 @@ class Simulation {
   std::vector<double> energy_scratch_;              ///< per-particle energy increments of one step
   bool dashpots_ = false;                           ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
-  std::vector<double> vx_old_, vy_old_, w_old_;     ///< velocities before the update (dashpots)
+  /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
+  /// particle (see compute_pair_forces).
+  AlignedDoubles acc_even_, acc_odd_;
+  std::vector<double> odd_dash_fx_, odd_dash_fy_, odd_dash_t_;
+  std::vector<double> vx_old_, vy_old_, w_old_;  ///< velocities before the update (dashpots)
   bool timers_on_ = false;
   std::array<double, 4> timers_{};
 };

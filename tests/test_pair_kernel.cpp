@@ -1,0 +1,188 @@
+// The two implementations of the ball-ball contact loop (scalar and AVX-512) against each other,
+// bit for bit, on random contacts: touching and open, sticking and sliding, rolling springs
+// within and at their cap, ranges of every length modulo 8. The scalar loop itself is checked
+// against the exact physics cases in test_physics.cpp; this test pins the vector one to it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "aligned.hpp"
+#include "pair_kernel.hpp"
+
+namespace gs {
+namespace {
+
+struct Scene {
+  std::vector<double> x, y, vx, vy, w, r, inv_m;
+  std::vector<std::int32_t> ci, cj;
+  std::vector<double> fs, moment, fn, rbar, inv_rbar2;
+  AlignedDoubles acc;
+};
+
+Scene random_scene(std::size_t n, std::size_t contacts, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  Scene s;
+  for (std::size_t k = 0; k < n; ++k) {
+    s.x.push_back(0.01 * u01(rng));
+    s.y.push_back(0.01 * u01(rng));
+    s.vx.push_back(0.01 * (u01(rng) - 0.5));
+    s.vy.push_back(0.01 * (u01(rng) - 0.5));
+    s.w.push_back(50.0 * (u01(rng) - 0.5));
+    s.r.push_back(1e-4 * (1.0 + u01(rng)));
+    s.inv_m.push_back(1.0 / (2670.0 * 3.14159 * s.r.back() * s.r.back()));
+  }
+  // Pairs (i < j) with each particle j in one pair only, placed next to its i (in order of j,
+  // so that i has its final place) at a distance that touches in about 60 % of the contacts; a
+  // few coincide exactly with i (d = 0: treated as open). The list is then sorted by (i, j).
+  std::vector<std::int32_t> js(n - 1);
+  for (std::size_t k = 0; k + 1 < n; ++k) js[k] = static_cast<std::int32_t>(k + 1);
+  std::shuffle(js.begin(), js.end(), rng);
+  js.resize(std::min(contacts, n - 1));
+  std::sort(js.begin(), js.end());
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  for (const std::int32_t j : js) {
+    const auto i = static_cast<std::int32_t>(
+        j - 1 - static_cast<std::int32_t>(rng() % std::min<std::uint64_t>(40, j)));
+    const double rsum = s.r[i] + s.r[j];
+    const double a = 6.283185307179586 * u01(rng);
+    const double d = u01(rng) < 0.02 ? 0.0 : rsum * (0.97 + 0.05 * u01(rng));
+    s.x[j] = s.x[i] + d * std::cos(a);
+    s.y[j] = s.y[i] + d * std::sin(a);
+    pairs.push_back({i, j});
+  }
+  std::sort(pairs.begin(), pairs.end());
+  for (const auto& [i, j] : pairs) {
+    const double rsum = s.r[i] + s.r[j];
+    s.ci.push_back(i);
+    s.cj.push_back(j);
+    // History: small (sticking) or large (sliding at the cap, either sign).
+    const double big = u01(rng) < 0.3 ? 1e3 : 1.0;
+    s.fs.push_back(big * (u01(rng) - 0.5));
+    s.moment.push_back(big * 1e-4 * (u01(rng) - 0.5));
+    s.fn.push_back(0.0);
+    s.rbar.push_back(s.r[i] * s.r[j] / rsum);
+    s.inv_rbar2.push_back(1.0 / (s.rbar.back() * s.rbar.back()));
+  }
+  s.acc.assign(4 * n, 0.0);
+  return s;
+}
+
+PairKernelData bind(Scene& s, bool rolling) {
+  PairKernelData d;
+  d.ci = s.ci.data();
+  d.cj = s.cj.data();
+  d.fs = s.fs.data();
+  d.moment = s.moment.data();
+  d.fn = s.fn.data();
+  d.rbar = s.rbar.data();
+  d.inv_rbar2 = s.inv_rbar2.data();
+  d.x = s.x.data();
+  d.y = s.y.data();
+  d.vx = s.vx.data();
+  d.vy = s.vy.data();
+  d.w = s.w.data();
+  d.r = s.r.data();
+  d.inv_m = s.inv_m.data();
+  d.acc = s.acc.data();
+  ContactParams p;
+  p.normal_stiffness = 1.5e8;
+  p.shear_stiffness = 1.0e8;
+  p.friction = 0.5;
+  p.rolling_friction = rolling ? 0.3 : 0.0;
+  d.c = ContactConstants::from(p);
+  d.dt = 1.7e-7;
+  return d;
+}
+
+template <class V>
+bool same_bits(const V& a, const V& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0;
+}
+
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
+TEST(PairKernel, SimdGivesTheScalarBitsOnRandomContacts) {
+  if (!pair_simd_available()) GTEST_SKIP() << "this build has no AVX-512 contact loop";
+  for (const bool rolling : {true, false}) {
+    for (unsigned seed = 1; seed <= 4; ++seed) {
+      const Scene base = random_scene(2000, 1500, seed);
+      const auto nc = static_cast<std::int32_t>(base.ci.size());
+      // Ranges of every length modulo 8 (and the whole list), several steps in a row so that
+      // the updated history is fed back in.
+      for (std::int32_t lo : {0, 3, 17}) {
+        for (std::int32_t len : {1, 7, 8, 9, 64, 203, nc - lo}) {
+          const std::int32_t hi = std::min(nc, lo + len);
+          Scene a = base, b = base;
+          const PairKernelData da = bind(a, rolling), db = bind(b, rolling);
+          for (int step = 0; step < 3; ++step) {
+            const PairEnergy ea = pair_forces_scalar(da, lo, hi);
+            const PairEnergy eb = pair_forces_simd(db, lo, hi);
+            ASSERT_TRUE(same_bits(ea.slip, eb.slip)) << ea.slip << " vs " << eb.slip;
+            ASSERT_TRUE(same_bits(ea.rolling, eb.rolling)) << ea.rolling << " vs " << eb.rolling;
+          }
+          ASSERT_TRUE(same_bits(a.acc, b.acc)) << "forces, seed " << seed << " range " << lo;
+          ASSERT_TRUE(same_bits(a.fs, b.fs)) << "shear history";
+          ASSERT_TRUE(same_bits(a.moment, b.moment)) << "rolling history";
+          ASSERT_TRUE(same_bits(a.fn, b.fn)) << "normal forces";
+        }
+      }
+      // The scene exercises what it should: open and touching, sliding and sticking.
+      Scene a = base;
+      const PairKernelData da = bind(a, rolling);
+      const PairEnergy e = pair_forces_scalar(da, 0, nc);
+      const auto touching = std::count_if(a.fn.begin(), a.fn.end(), [](double f) { return f > 0; });
+      EXPECT_GT(touching, nc / 3);
+      EXPECT_LT(touching, nc * 9 / 10);
+      EXPECT_GT(e.slip, 0.0);
+      if (rolling) {
+        EXPECT_GT(e.rolling, 0.0);
+      }
+    }
+  }
+}
+
+TEST(PairKernel, ScalarLoopSumsForcesAsEvaluateContact) {
+  // The scalar loop against a direct sum of evaluate_contact over the contacts (forces on the
+  // particles equal and opposite, torques from the law), to one rounding of the sums.
+  Scene s = random_scene(300, 250, 9);
+  Scene ref = s;
+  const PairKernelData d = bind(s, true);
+  pair_forces_scalar(d, 0, static_cast<std::int32_t>(s.ci.size()));
+  std::vector<double> fx(300, 0.0), fy(300, 0.0), t(300, 0.0);
+  for (std::size_t k = 0; k < ref.ci.size(); ++k) {
+    const auto i = ref.ci[k], j = ref.cj[k];
+    const double dx = ref.x[j] - ref.x[i], dy = ref.y[j] - ref.y[i];
+    const double dist = std::sqrt(dx * dx + dy * dy);
+    const double rsum = ref.r[i] + ref.r[j];
+    if (dist == 0.0 || dist > rsum) continue;
+    ContactHistory h{ref.fs[k], ref.moment[k]};
+    const ContactResult res =
+        evaluate_contact(d.c, Vec2{dx / dist, dy / dist}, rsum - dist,
+                         Vec2{ref.vx[j] - ref.vx[i], ref.vy[j] - ref.vy[i]}, ref.w[i], ref.w[j],
+                         ref.r[i], ref.r[j], ref.rbar[k], ref.inv_rbar2[k], 0.0, d.dt, h);
+    fx[i] -= res.force_on_j.x;
+    fy[i] -= res.force_on_j.y;
+    t[i] += res.torque_i;
+    fx[j] += res.force_on_j.x;
+    fy[j] += res.force_on_j.y;
+    t[j] += res.torque_j;
+  }
+  double fmax = 0.0;
+  for (double f : fx) fmax = std::max(fmax, std::fabs(f));
+  ASSERT_GT(fmax, 0.0);
+  for (std::size_t q = 0; q < 300; ++q) {
+    EXPECT_NEAR(s.acc[4 * q], fx[q], 1e-12 * fmax);
+    EXPECT_NEAR(s.acc[4 * q + 1], fy[q], 1e-12 * fmax);
+    EXPECT_NEAR(s.acc[4 * q + 2], t[q], 1e-12 * fmax * 2e-4);
+    EXPECT_EQ(s.acc[4 * q + 3], 0.0);
+  }
+}
+
+}  // namespace
+}  // namespace gs
