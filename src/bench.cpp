@@ -135,7 +135,9 @@ int run_bench(const BenchOptions& opt) {
   ShearBoxGeometry box;
   std::vector<Wall> walls = make_shear_box(box);
   walls[kTopPlaten].a.y = walls[kTopPlaten].b.y = pk.platen_y;
-  Simulation sim(bench_engine(), std::move(pk.p), walls);
+  EngineParams engine = bench_engine();
+  if (opt.skin_fraction >= 0.0) engine.skin_fraction = opt.skin_fraction;
+  Simulation sim(engine, std::move(pk.p), walls);
   sim.set_time_step(kSafety * sim.critical_time_step());
   PlatenServo servo;
   servo.target_force = kStress * box.length;

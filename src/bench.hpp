@@ -17,6 +17,7 @@ struct BenchOptions {
   std::string cache_dir;  ///< default: <folder of the executable>/bench-cache
   std::string csv_path;   ///< default: <source>/results/bench/bench.csv
   bool no_append = false;
+  double skin_fraction = -1.0;  ///< Verlet skin / smallest radius; < 0: the engine's default
   std::string command_line;
 };
 

@@ -168,6 +168,10 @@ int main(int argc, char** argv) {
   b->add_option("--steps", bench.steps, "Timed steps")->check(CLI::PositiveNumber);
   b->add_option("--warmup", bench.warmup, "Untimed warm-up steps")->check(CLI::NonNegativeNumber);
   b->add_option("--cache", bench.cache_dir, "Folder for the prepared packing");
+  b->add_option(
+       "--skin-fraction", bench.skin_fraction,
+       "Verlet skin as a fraction of the smallest radius (default: the engine's, as in a case)")
+      ->check(CLI::NonNegativeNumber);
   b->add_option("--csv", bench.csv_path, "CSV file the result row is appended to");
   b->add_flag("--no-append", bench.no_append, "Do not append the row to the CSV file");
 

@@ -205,7 +205,7 @@ void Simulation::compute_pair_forces() {
   // bands accumulates into its own arrays, so all bands run at once, each particle's sums are
   // taken in contact order within one band, and the two are added at the end (a + b == b + a):
   // the same bits for any thread count. Threads take contiguous runs of bands, and the same
-  // particles in the zeroing and combining passes and in the integration (cache locality).
+  // particles in the combining pass and in the integration (cache locality).
   const std::size_t n = p_.size();
   dashpots_ = bb_.dashpots || bw_.dashpots;
   for (auto* v : {&acc_even_, &acc_odd_})
@@ -220,15 +220,15 @@ void Simulation::compute_pair_forces() {
   const bool dash = dashpots_;
 #pragma omp parallel if (nbands > 1)
   {
+    // The accumulators are zero here: they start so and the combining pass below clears them.
+    if (dash) {
 #pragma omp for schedule(static)
-    for (std::int64_t b = 0; b < nb; ++b) {
-      const std::size_t lo = static_cast<std::size_t>(b * kBlock);
-      const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
-      for (auto* v : {&acc_even_, &acc_odd_})
-        std::fill(v->begin() + 4 * lo, v->begin() + 4 * hi, 0.0);
-      if (dash)
+      for (std::int64_t b = 0; b < nb; ++b) {
+        const std::size_t lo = static_cast<std::size_t>(b * kBlock);
+        const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
         for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
           std::fill(v->begin() + lo, v->begin() + hi, 0.0);
+      }
     }
 #pragma omp for schedule(static)
     for (std::int64_t b = 0; b < nbands; ++b)
@@ -236,13 +236,18 @@ void Simulation::compute_pair_forces() {
 #pragma omp for schedule(static)
     for (std::int64_t b = 0; b < nb; ++b) {
       const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-      const double* __restrict e = acc_even_.data();
-      const double* __restrict o = acc_odd_.data();
+      double* __restrict e = acc_even_.data();
+      double* __restrict o = acc_odd_.data();
+      double* __restrict fx = p_.fx.data();
+      double* __restrict fy = p_.fy.data();
+      double* __restrict tq = p_.t.data();
       for (std::int64_t q = lo; q < hi; ++q) {
-        p_.fx[q] = e[4 * q] + o[4 * q];
-        p_.fy[q] = e[4 * q + 1] + o[4 * q + 1];
-        p_.t[q] = e[4 * q + 2] + o[4 * q + 2];
+        fx[q] = e[4 * q] + o[4 * q];
+        fy[q] = e[4 * q + 1] + o[4 * q + 1];
+        tq[q] = e[4 * q + 2] + o[4 * q + 2];
       }
+      std::fill(e + 4 * lo, e + 4 * hi, 0.0);  // ready for the next step
+      std::fill(o + 4 * lo, o + 4 * hi, 0.0);
       if (dash)
         for (std::int64_t q = lo; q < hi; ++q) {
           dash_fx_[q] += odd_dash_fx_[q];
@@ -258,55 +263,90 @@ void Simulation::compute_pair_forces() {
 }
 
 void Simulation::compute_wall_forces() {
-  // Few contacts (the specimen's boundary): a serial loop in contact order.
+  // The contacts are sorted by particle; each block of particles takes its contacts, on the
+  // thread that owns these particles in the pair and integration passes. Wall totals and
+  // dissipation are summed per block and the blocks added in order: the same bits for any
+  // thread count.
   const ContactConstants c = bw_;
   const double dt = dt_;
-  for (auto& wl : walls_) {
+  const std::size_t n = p_.size();
+  const std::size_t nw = walls_.size();
+  const std::int64_t nb = num_blocks(n);
+  wall_scratch_.assign(static_cast<std::size_t>(nb) * nw, WallPartial{});
+  block_scratch_.assign(nb, {0.0, 0.0, 0.0});
+  const bool dash = c.dashpots;
+#pragma omp parallel for schedule(static) if (nb > 1 && wcon_.size() > 0)
+  for (std::int64_t b = 0; b < nb; ++b) {
+    const auto p_lo = static_cast<std::int32_t>(b * kBlock);
+    const auto p_hi = static_cast<std::int32_t>(std::min<std::int64_t>(p_lo + kBlock, n));
+    const auto k_lo = static_cast<std::size_t>(
+        std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_lo) - wcon_.p.begin());
+    const auto k_hi = static_cast<std::size_t>(
+        std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
+    WallPartial* part = wall_scratch_.data() + static_cast<std::size_t>(b) * nw;
+    double e_slip = 0.0, e_roll = 0.0, e_dash = 0.0;
+    for (std::size_t k = k_lo; k < k_hi; ++k) {
+      const std::int32_t q = wcon_.p[k];
+      const Wall& wl = walls_[wcon_.w[k]];
+      WallPartial& wp = part[wcon_.w[k]];
+      const Vec2 xq{p_.x[q], p_.y[q]};
+      const Vec2 cp = closest_point_on_segment(wl.a, wl.b, xq);
+      const Vec2 d = xq - cp;
+      const double d2 = norm2(d);
+      const double rq = p_.r[q];
+      if (d2 > rq * rq || d2 == 0.0) {
+        const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
+        e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
+        e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
+        wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
+        continue;
+      }
+      const double dist = std::sqrt(d2);
+      const Vec2 nrm = (1.0 / dist) * d;
+      ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
+      const double m_eff = 1.0 / p_.inv_m[q];
+      const ContactResult res =
+          evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0, p_.w[q], 0.0, rq,
+                           rq, 1.0 / (rq * rq), m_eff, dt, h);
+      wcon_.fs[k] = h.shear_force;
+      wcon_.moment[k] = h.moment;
+      wcon_.fn[k] = res.normal_force;
+      p_.fx[q] += res.force_on_j.x;
+      p_.fy[q] += res.force_on_j.y;
+      p_.t[q] += res.torque_j;
+      e_slip += res.slip_energy;
+      e_roll += res.rolling_energy;
+      if (dash) {
+        dash_fx_[q] += res.dashpot_on_j.x;
+        dash_fy_[q] += res.dashpot_on_j.y;
+        dash_t_[q] -= rq * res.dashpot_torque;
+        // The wall side of the dashpot moves with the wall.
+        e_dash += dot(res.dashpot_on_j, wl.velocity) * dt;
+      }
+      wp.force = wp.force - res.force_on_j;
+      if (res.normal_force > 0.0) {
+        ++wp.contacts;
+        wp.stiffness += c.kn;
+      }
+    }
+    block_scratch_[b] = {e_slip, e_roll, e_dash};
+  }
+  for (std::size_t w = 0; w < nw; ++w) {
+    Wall& wl = walls_[w];
     wl.force = {0.0, 0.0};
     wl.contacts = 0;
     wl.stiffness = 0.0;
+    for (std::int64_t b = 0; b < nb; ++b) {
+      const WallPartial& wp = wall_scratch_[static_cast<std::size_t>(b) * nw + w];
+      wl.force = wl.force + wp.force;
+      wl.contacts += wp.contacts;
+      wl.stiffness += wp.stiffness;
+    }
   }
-  for (std::size_t k = 0; k < wcon_.size(); ++k) {
-    const std::int32_t q = wcon_.p[k];
-    Wall& wl = walls_[wcon_.w[k]];
-    const Vec2 xq{p_.x[q], p_.y[q]};
-    const Vec2 cp = closest_point_on_segment(wl.a, wl.b, xq);
-    const Vec2 d = xq - cp;
-    const double d2 = norm2(d);
-    const double rq = p_.r[q];
-    if (d2 > rq * rq || d2 == 0.0) {
-      const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
-      acc_.friction += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
-      acc_.rolling += 0.5 * m0 * m0 / (c.ks * rq * rq);
-      wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
-      continue;
-    }
-    const double dist = std::sqrt(d2);
-    const Vec2 nrm = (1.0 / dist) * d;
-    ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
-    const double m_eff = 1.0 / p_.inv_m[q];
-    const ContactResult res = evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0,
-                                               p_.w[q], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
-    wcon_.fs[k] = h.shear_force;
-    wcon_.moment[k] = h.moment;
-    wcon_.fn[k] = res.normal_force;
-    p_.fx[q] += res.force_on_j.x;
-    p_.fy[q] += res.force_on_j.y;
-    p_.t[q] += res.torque_j;
-    acc_.friction += res.slip_energy;
-    acc_.rolling += res.rolling_energy;
-    if (c.dashpots) {
-      dash_fx_[q] += res.dashpot_on_j.x;
-      dash_fy_[q] += res.dashpot_on_j.y;
-      dash_t_[q] -= rq * res.dashpot_torque;
-      // The wall side of the dashpot moves with the wall.
-      acc_.dashpot += dot(res.dashpot_on_j, wl.velocity) * dt;
-    }
-    wl.force = wl.force - res.force_on_j;
-    if (res.normal_force > 0.0) {
-      ++wl.contacts;
-      wl.stiffness += c.kn;
-    }
+  for (const auto& e : block_scratch_) {
+    acc_.friction += e[0];
+    acc_.rolling += e[1];
+    acc_.dashpot += e[2];
   }
 }
 
@@ -338,7 +378,6 @@ void Simulation::integrate() {
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
   block_scratch_.assign(nb, {0.0, 0.0, 0.0});
-  if (energy_scratch_.size() < 2 * n) energy_scratch_.resize(2 * n);
   const double dt = dt_;
   const double alpha = params_.local_damping;
   const Vec2 g = params_.gravity;
@@ -358,8 +397,6 @@ void Simulation::integrate() {
   const double* __restrict inv_i = p_.inv_i.data();
   const double* __restrict xr = x_ref_.data();
   const double* __restrict yr = y_ref_.data();
-  double* __restrict e_damp = energy_scratch_.data();
-  double* __restrict e_grav = energy_scratch_.data() + n;
   if (dashpots_) {  // keep the old velocities for the dashpot work (collision tests only)
     vx_old_ = p_.vx;
     vy_old_ = p_.vy;
@@ -368,6 +405,11 @@ void Simulation::integrate() {
 #pragma omp parallel for schedule(static) if (nb > 1)
   for (std::int64_t b = 0; b < nb; ++b) {
     const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
+    // Per-particle energy increments of this block, summed below: on the stack, so they stay
+    // in the L1 cache.
+    alignas(64) double damp_block[kBlock], grav_block[kBlock];
+    double* __restrict e_damp = damp_block;
+    double* __restrict e_grav = grav_block;
     double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
 #pragma omp simd reduction(max : d2max)
     for (std::int64_t q = lo; q < hi; ++q) {
@@ -393,13 +435,14 @@ void Simulation::integrate() {
       th[q] += w1 * dt;
       // Work of the damping and gravity forces over the step with the mean velocity, which
       // makes the kinetic-energy balance of the centred scheme exact.
-      e_damp[q] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-      e_grav[q] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
+      e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
+      e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
       const double ddx = x1 - xr[q], ddy = y1 - yr[q];
       const double dd = ddx * ddx + ddy * ddy;
       d2max = d2max > dd ? d2max : dd;
     }
-    block_scratch_[b] = {lane_sum(e_damp, lo, hi), gravity ? lane_sum(e_grav, lo, hi) : 0.0, d2max};
+    block_scratch_[b] = {lane_sum(e_damp, 0, hi - lo), gravity ? lane_sum(e_grav, 0, hi - lo) : 0.0,
+                         d2max};
   }
   for (const auto& e : block_scratch_) {
     acc_.local_damping += e[0];

@@ -179,8 +179,13 @@ class Simulation {
                                        ///< last pair build [m]
   std::int64_t builds_since_reorder_ = 0;
   std::vector<std::array<double, 3>> block_scratch_;
-  std::vector<double> energy_scratch_;              ///< per-particle energy increments of one step
-  bool dashpots_ = false;                           ///< viscous dashpots active this step
+  struct WallPartial {
+    Vec2 force{};
+    int contacts = 0;
+    double stiffness = 0.0;
+  };
+  std::vector<WallPartial> wall_scratch_;  ///< per particle block and wall (compute_wall_forces)
+  bool dashpots_ = false;                  ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
   /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
   /// particle (see compute_pair_forces).
