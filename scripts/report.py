@@ -189,8 +189,9 @@ class StudyData:
         self.done = [cid for cid, s in self.case_summary.items() if s]
         self.config = next((read_json(self.results / cid / "config.resolved.json")
                             for cid in self.done), None) or {}
-        self.provenance = next((read_json(self.results / cid / "provenance.json")
-                                for cid in self.done), None) or {}
+        self.provenances = {cid: read_json(self.results / cid / "provenance.json") or {}
+                            for cid in self.done}
+        self.provenance = next((v for v in self.provenances.values() if v), None) or {}
         self._chains = {}
 
     def _read_csv(self, name):
@@ -857,7 +858,22 @@ def section_runtime(data):
     prov = data.provenance
     out += [f"Machine: {cpu_model()}, {ncpu} cores (nproc) on the machine that wrote this report; "
             f"the cases ran on host `{prov.get('host', '?')}` with {prov.get('program', 'dem')} "
-            f"{prov.get('version', '?')} (commit {prov.get('commit', '?')}).", ""]
+            f"{prov.get('version', '?')}.", ""]
+    # Builds: provenance.json names the build of a case's last session; a case resumed with
+    # another build says so only through its session count.
+    builds = {}
+    for cid, pv in sorted(data.provenances.items()):
+        builds.setdefault(pv.get("commit", "?"), []).append(
+            f"{cid}" + (f" ({pv.get('sessions')} sessions)" if pv.get("sessions", 1) != 1 else ""))
+    if builds:
+        out += ["Builds (commit of the last session of each case; a `-dirty` commit had "
+                "uncommitted changes when it was built):", ""]
+        out += [md_table(["commit", "cases"], [[k, ", ".join(v)] for k, v in builds.items()]), ""]
+        if len(builds) > 1:
+            out += ["The cases did not all run on one build. Builds differ in how force sums are "
+                    "grouped, not in the physics, so a case's numbers can differ from another "
+                    "build's in the last digits and, through the chaotic dynamics of a granular "
+                    "packing, by a few per cent in peak values.", ""]
     return "\n".join(out)
 
 

@@ -23,12 +23,13 @@ foreach(src ${GRANSHEAR_TEST_SOURCES})
                        DISCOVERY_TIMEOUT 60)
 endforeach()
 
-# Command-line tests (shell scripts driving build/dem), one ctest each.
+# Command-line tests (shell scripts driving build/dem), one ctest each. The bound is generous:
+# on a loaded 2-core machine the figures test (a whole quick study) has taken over 300 s.
 file(GLOB GRANSHEAR_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
 foreach(script ${GRANSHEAR_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:dem> ${CMAKE_SOURCE_DIR})
-  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 300)
+  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 900)
 endforeach()
 
 # The Slurm job array against a real single-node Slurm (installed and started by the script).
