@@ -16,6 +16,7 @@ std::vector<T> permuted(const std::vector<T>& v, const std::vector<std::size_t>&
 }  // namespace
 
 void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles) {
+  if (!in_pair_order()) restore_order(num_particles);  // after partition_touching
   const std::size_t m = cand.i.size();
   std::vector<double> nfs(m, 0.0), nmom(m, 0.0), nfn(m, 0.0);
   // Linear merge of two (i, j)-sorted lists.
@@ -50,7 +51,12 @@ void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_
     i[k] = a;
     j[k] = b;
   }
-  // Restore the (i, j) order: counting sort by i, then the few contacts of each i by j.
+  restore_order(num_particles);
+}
+
+void PairContacts::restore_order(std::size_t num_particles) {
+  const std::size_t m = i.size();
+  // Counting sort by i, then the few contacts of each i by j.
   std::vector<std::int32_t> start(num_particles + 1, 0);
   for (std::size_t k = 0; k < m; ++k) ++start[i[k] + 1];
   std::partial_sum(start.begin(), start.end(), start.begin());
@@ -65,12 +71,44 @@ void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_
     for (auto* a = lo + 1; a < hi; ++a)  // insertion sort: a handful of entries
       for (auto* b = a; b > lo && j[*(b - 1)] > j[*b]; --b) std::swap(*(b - 1), *b);
   }
+  apply(order);
+  index(num_particles);
+}
+
+void PairContacts::apply(const std::vector<std::size_t>& order) {
   i = permuted(i, order);
   j = permuted(j, order);
   fs = permuted(fs, order);
   moment = permuted(moment, order);
   fn = permuted(fn, order);
-  index(num_particles);
+  if (rbar.size() == order.size()) {
+    rbar = permuted(rbar, order);
+    inv_rbar2 = permuted(inv_rbar2, order);
+  }
+}
+
+bool PairContacts::in_pair_order() const {
+  for (std::size_t k = 1; k < i.size(); ++k)
+    if (i[k - 1] > i[k] || (i[k - 1] == i[k] && j[k - 1] >= j[k])) return false;
+  return true;
+}
+
+void PairContacts::partition_touching(std::size_t band, std::size_t num_particles) {
+  // Within each band, the contacts touching in the last step first, then the open ones, each
+  // part in (i, j) order. The band boundaries of i_start stay valid (it counts contacts by i).
+  const std::size_t m = i.size();
+  std::vector<std::size_t> order;
+  order.reserve(m);
+  for (std::size_t p_lo = 0; p_lo < num_particles; p_lo += band) {
+    const std::size_t p_hi = std::min(num_particles, p_lo + band);
+    const auto c_lo = static_cast<std::size_t>(i_start[p_lo]);
+    const auto c_hi = static_cast<std::size_t>(i_start[p_hi]);
+    for (std::size_t k = c_lo; k < c_hi; ++k)
+      if (fn[k] > 0.0) order.push_back(k);
+    for (std::size_t k = c_lo; k < c_hi; ++k)
+      if (!(fn[k] > 0.0)) order.push_back(k);
+  }
+  apply(order);
 }
 
 void PairContacts::update_radii(const std::vector<double>& r) {

@@ -14,7 +14,7 @@
 namespace gs {
 
 struct PairContacts {
-  std::vector<std::int32_t> i, j;  ///< particle indices, i < j, sorted
+  std::vector<std::int32_t> i, j;  ///< particle indices, i < j, sorted (see partition_touching)
   std::vector<double> fs, moment;  ///< history: shear force [N/m], rolling moment [N m/m]
   std::vector<double> fn;          ///< normal spring force of the last step (0: not touching)
   // Derived from the radii at each rebuild (radii only change with a rebuild):
@@ -33,6 +33,11 @@ struct PairContacts {
   /// Rebuilds the band index after the arrays were set directly (checkpoint restore).
   void reindex(std::size_t num_particles) { index(num_particles); }
 
+  /// Puts, within each band of `band` particles, the contacts that touched in the last step
+  /// (fn > 0) before the open ones (the contact loop then skips groups of open contacts early).
+  /// The list is no longer in (i, j) order; rebuild and remap restore it first.
+  void partition_touching(std::size_t band, std::size_t num_particles);
+
   /// Recomputes rbar and inv_rbar2 from the particle radii.
   void update_radii(const std::vector<double>& r);
 
@@ -41,6 +46,9 @@ struct PairContacts {
 
  private:
   void index(std::size_t num_particles);
+  void restore_order(std::size_t num_particles);
+  void apply(const std::vector<std::size_t>& order);
+  bool in_pair_order() const;
 };
 
 struct WallContacts {

@@ -157,6 +157,9 @@ void Simulation::rebuild_neighbors() {
   for (std::size_t k = 0; k < pairs_.size(); ++k) gap = std::max(gap, pairs_.j[k] - pairs_.i[k]);
   constexpr std::size_t kMinBand = 256;
   band_ = std::max<std::size_t>(kMinBand, static_cast<std::size_t>(gap) + 1);
+  // Touching contacts first within each band: the vector loop then meets groups of eight open
+  // contacts, which stop after the distance test.
+  pairs_.partition_touching(band_, n);
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
   x_ref_ = p_.x;
