@@ -1,5 +1,17 @@
 # Shared helpers of the command-line tests; sourced by tests/cli/test_*.sh.
 
+# cli_args "$@": the two arguments every test takes (<path-to-dem> <source-dir>); sets `dem`
+# (absolute: the tests work in temporary folders) and `src`.
+cli_args() {
+  if [[ $# -ne 2 ]]; then
+    echo "usage: $0 <path-to-dem> <source-dir>" >&2
+    exit 2
+  fi
+  dem=$(realpath -- "$1")
+  src=$(realpath -- "$2")
+  [[ -x "$dem" ]] || { echo "FAIL: $dem is not an executable" >&2; exit 1; }
+}
+
 # Failures are counted (each script exits non-zero at the end if any), passes only reported.
 failures=0
 fail() {

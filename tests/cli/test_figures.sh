@@ -9,15 +9,12 @@
 # the exit code is 1. Skipped (exit 0) only if matplotlib cannot be imported. Runs in a temporary
 # folder that is removed on exit.
 set -euo pipefail
+# Before any cd: the helpers sit beside this script.
+# shellcheck source=tests/cli/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
-if [[ $# -ne 2 ]]; then
-  echo "usage: $0 <path-to-dem> <source-dir>" >&2
-  exit 2
-fi
-dem=$(realpath -- "$1")
-src=$(realpath -- "$2")
+cli_args "$@"
 python=/usr/bin/python3
-[[ -x "$dem" ]] || { echo "FAIL: $dem is not an executable" >&2; exit 1; }
 [[ -f "$src/studies/quick.json" ]] ||
   { echo "FAIL: $src/studies/quick.json is missing" >&2; exit 1; }
 for script in figures.py report.py; do
@@ -33,15 +30,6 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 results="$work/quick"
-
-failures=0
-fail() {
-  echo "FAIL: $*" >&2
-  failures=$((failures + 1))
-}
-pass() {
-  echo "ok: $*"
-}
 
 # --- the study ---------------------------------------------------------------------------------
 start=$SECONDS

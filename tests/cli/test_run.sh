@@ -12,13 +12,7 @@ set -euo pipefail
 # shellcheck source=tests/cli/lib.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
-if [[ $# -ne 2 ]]; then
-  echo "usage: $0 <path-to-dem> <source-dir>" >&2
-  exit 2
-fi
-dem=$(realpath -- "$1")  # absolute: the script works in a temporary folder
-src=$(realpath -- "$2")
-[[ -x "$dem" ]] || { echo "FAIL: $dem is not an executable" >&2; exit 1; }
+cli_args "$@"
 case_file="$src/studies/cases/small-coarse.json"
 library="$src/studies/samples.json"
 [[ -f "$case_file" ]] || { echo "FAIL: $case_file is missing" >&2; exit 1; }
