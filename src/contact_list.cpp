@@ -81,10 +81,6 @@ void PairContacts::apply(const std::vector<std::size_t>& order) {
   fs = permuted(fs, order);
   moment = permuted(moment, order);
   fn = permuted(fn, order);
-  if (rbar.size() == order.size()) {
-    rbar = permuted(rbar, order);
-    inv_rbar2 = permuted(inv_rbar2, order);
-  }
 }
 
 bool PairContacts::in_pair_order() const {

@@ -1,7 +1,5 @@
 #include "simulation.hpp"
 
-#include "pair_kernel.hpp"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -151,7 +149,6 @@ void Simulation::rebuild_neighbors() {
     }
   }
   pairs_.rebuild(find_pair_candidates(p_, skin_), n);
-  pairs_.update_radii(p_.r);
   // Band size: every contact (i, j) must have j < (band(i) + 2) B, i.e. j - i < B suffices.
   std::int32_t gap = 0;
   for (std::size_t k = 0; k < pairs_.size(); ++k) gap = std::max(gap, pairs_.j[k] - pairs_.i[k]);
@@ -160,6 +157,7 @@ void Simulation::rebuild_neighbors() {
   // Touching contacts first within each band: the vector loop then meets groups of eight open
   // contacts, which stop after the distance test.
   pairs_.partition_touching(band_, n);
+  pairs_.update_radii(p_.r);  // in the final order
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
   x_ref_ = p_.x;
@@ -170,33 +168,18 @@ void Simulation::rebuild_neighbors() {
   ++builds_;
 }
 
-void Simulation::pair_band(std::size_t band, std::array<double, 3>& energy) {
+void Simulation::pair_band(const PairKernelData& base, std::size_t band,
+                           std::array<double, 3>& energy) {
   const std::size_t n = p_.size();
   const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
-  PairKernelData d;
-  d.ci = pairs_.i.data();
-  d.cj = pairs_.j.data();
-  d.fs = pairs_.fs.data();
-  d.moment = pairs_.moment.data();
-  d.fn = pairs_.fn.data();
-  d.rbar = pairs_.rbar.data();
-  d.inv_rbar2 = pairs_.inv_rbar2.data();
-  d.x = p_.x.data();
-  d.y = p_.y.data();
-  d.vx = p_.vx.data();
-  d.vy = p_.vy.data();
-  d.w = p_.w.data();
-  d.r = p_.r.data();
-  d.inv_m = p_.inv_m.data();
-  // Bands of one parity write disjoint particle ranges: even bands into the particle arrays,
-  // odd bands into the second set, added at the end of the phase.
+  // Bands of one parity write disjoint particle ranges: even bands into one set of
+  // accumulators, odd bands into the other, added at the end of the phase.
   const bool odd = (band & 1) != 0;
+  PairKernelData d = base;
   d.acc = odd ? acc_odd_.data() : acc_even_.data();
   d.dash_fx = odd ? odd_dash_fx_.data() : dash_fx_.data();
   d.dash_fy = odd ? odd_dash_fy_.data() : dash_fy_.data();
   d.dash_t = odd ? odd_dash_t_.data() : dash_t_.data();
-  d.c = bb_;
-  d.dt = dt_;
   const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], pairs_.i_start[p_hi]);
   energy = {e.slip, e.rolling, 0.0};
 }
@@ -221,6 +204,23 @@ void Simulation::compute_pair_forces() {
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
   const std::int64_t nb = num_blocks(n);
   const bool dash = dashpots_;
+  PairKernelData base;  // the arrays of this step; pair_band picks the accumulators
+  base.ci = pairs_.i.data();
+  base.cj = pairs_.j.data();
+  base.fs = pairs_.fs.data();
+  base.moment = pairs_.moment.data();
+  base.fn = pairs_.fn.data();
+  base.rbar = pairs_.rbar.data();
+  base.inv_rbar2 = pairs_.inv_rbar2.data();
+  base.x = p_.x.data();
+  base.y = p_.y.data();
+  base.vx = p_.vx.data();
+  base.vy = p_.vy.data();
+  base.w = p_.w.data();
+  base.r = p_.r.data();
+  base.inv_m = p_.inv_m.data();
+  base.c = bb_;
+  base.dt = dt_;
 #pragma omp parallel if (nbands > 1)
   {
     // The accumulators are zero here: they start so and the combining pass below clears them.
@@ -235,7 +235,7 @@ void Simulation::compute_pair_forces() {
     }
 #pragma omp for schedule(static)
     for (std::int64_t b = 0; b < nbands; ++b)
-      pair_band(static_cast<std::size_t>(b), block_scratch_[b]);
+      pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
 #pragma omp for schedule(static)
     for (std::int64_t b = 0; b < nb; ++b) {
       const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);

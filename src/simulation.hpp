@@ -28,6 +28,7 @@
 #include "aligned.hpp"
 #include "contact_list.hpp"
 #include "contact_params.hpp"
+#include "pair_kernel.hpp"
 #include "particles.hpp"
 #include "wall.hpp"
 
@@ -152,7 +153,7 @@ class Simulation {
   bool needs_wall_rebuild() const;
   void rebuild_wall_list();
   void compute_pair_forces();
-  void pair_band(std::size_t band, std::array<double, 3>& energy);
+  void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy);
   void compute_wall_forces();
   void integrate();
 
