@@ -492,17 +492,16 @@ int study_run(const StudyOptions& o) {
       if (r == running[k].pid) {
         const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
         exit_codes[running[k].c->id] = code;
-        if (!tty || true) {
-          const CaseStatus st = read_status(dir / running[k].c->id);
-          std::printf("%s: case %s %s%s\n",
-                      fmt::format("{:%H:%M:%S}", fmt::localtime(std::time(nullptr))).c_str(),
-                      running[k].c->id.c_str(), code == 0 ? "done" : "FAILED",
-                      code == 0 ? ""
-                                : (" (" + st.message + "; see " +
-                                   (dir / running[k].c->id / "log.txt").string() + ")")
-                                      .c_str());
-          lines_drawn = 0;
-        }
+        // Every finished case gets a line of its own, above the live view on a terminal.
+        const CaseStatus st = read_status(dir / running[k].c->id);
+        std::printf("%s: case %s %s%s\n",
+                    fmt::format("{:%H:%M:%S}", fmt::localtime(std::time(nullptr))).c_str(),
+                    running[k].c->id.c_str(), code == 0 ? "done" : "FAILED",
+                    code == 0 ? ""
+                              : (" (" + st.message + "; see " +
+                                 (dir / running[k].c->id / "log.txt").string() + ")")
+                                    .c_str());
+        lines_drawn = 0;
         running.erase(running.begin() + static_cast<long>(k));
       } else {
         ++k;
