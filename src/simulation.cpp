@@ -191,7 +191,7 @@ void Simulation::compute_pair_forces() {
   // bands accumulates into its own arrays, so all bands run at once, each particle's sums are
   // taken in contact order within one band, and the two are added at the end (a + b == b + a):
   // the same bits for any thread count. Threads take contiguous runs of bands, and the same
-  // particles in the combining pass and in the integration (cache locality).
+  // particles in the integration, which adds the two sets (cache locality).
   const std::size_t n = p_.size();
   dashpots_ = bb_.dashpots || bw_.dashpots;
   for (auto* v : {&acc_even_, &acc_odd_})
@@ -223,7 +223,7 @@ void Simulation::compute_pair_forces() {
   base.dt = dt_;
 #pragma omp parallel if (nbands > 1)
   {
-    // The accumulators are zero here: they start so and the combining pass below clears them.
+    // The accumulators are zero here: they start so and the integration clears them.
     if (dash) {
 #pragma omp for schedule(static)
       for (std::int64_t b = 0; b < nb; ++b) {
@@ -236,29 +236,20 @@ void Simulation::compute_pair_forces() {
 #pragma omp for schedule(static)
     for (std::int64_t b = 0; b < nbands; ++b)
       pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
+    if (dash) {
 #pragma omp for schedule(static)
-    for (std::int64_t b = 0; b < nb; ++b) {
-      const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-      double* __restrict e = acc_even_.data();
-      double* __restrict o = acc_odd_.data();
-      double* __restrict fx = p_.fx.data();
-      double* __restrict fy = p_.fy.data();
-      double* __restrict tq = p_.t.data();
-      for (std::int64_t q = lo; q < hi; ++q) {
-        fx[q] = e[4 * q] + o[4 * q];
-        fy[q] = e[4 * q + 1] + o[4 * q + 1];
-        tq[q] = e[4 * q + 2] + o[4 * q + 2];
-      }
-      std::fill(e + 4 * lo, e + 4 * hi, 0.0);  // ready for the next step
-      std::fill(o + 4 * lo, o + 4 * hi, 0.0);
-      if (dash)
+      for (std::int64_t b = 0; b < nb; ++b) {
+        const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
         for (std::int64_t q = lo; q < hi; ++q) {
           dash_fx_[q] += odd_dash_fx_[q];
           dash_fy_[q] += odd_dash_fy_[q];
           dash_t_[q] += odd_dash_t_[q];
         }
+      }
     }
   }
+  // The two sets of accumulators are added (and cleared) by the integration, which reads them
+  // anyway; the wall contacts add into the even set before that.
   for (const auto& e : block_scratch_) {
     acc_.friction += e[0];
     acc_.rolling += e[1];
@@ -314,9 +305,10 @@ void Simulation::compute_wall_forces() {
       wcon_.fs[k] = h.shear_force;
       wcon_.moment[k] = h.moment;
       wcon_.fn[k] = res.normal_force;
-      p_.fx[q] += res.force_on_j.x;
-      p_.fy[q] += res.force_on_j.y;
-      p_.t[q] += res.torque_j;
+      double* __restrict aq = acc_even_.data() + 4 * static_cast<std::size_t>(q);
+      aq[0] += res.force_on_j.x;
+      aq[1] += res.force_on_j.y;
+      aq[2] += res.torque_j;
       e_slip += res.slip_energy;
       e_roll += res.rolling_energy;
       if (dash) {
@@ -394,7 +386,9 @@ void Simulation::integrate() {
   double* __restrict th = p_.theta.data();
   double* __restrict fx = p_.fx.data();
   double* __restrict fy = p_.fy.data();
-  const double* __restrict tq = p_.t.data();
+  double* __restrict tq = p_.t.data();
+  double* __restrict ae = acc_even_.data();
+  double* __restrict ao = acc_odd_.data();
   const double* __restrict r = p_.r.data();
   const double* __restrict inv_m = p_.inv_m.data();
   const double* __restrict inv_i = p_.inv_i.data();
@@ -419,9 +413,15 @@ void Simulation::integrate() {
       // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
       const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
       const double gx = mg * g.x, gy = mg * g.y;
-      const double fxq = fx[q] + gx, fyq = fy[q] + gy, tqq = tq[q];
+      // Contact forces: the even set (pair and wall contacts) plus the odd set, both cleared
+      // for the next step.
+      const double fxq = (ae[4 * q] + ao[4 * q]) + gx;
+      const double fyq = (ae[4 * q + 1] + ao[4 * q + 1]) + gy;
+      const double tqq = ae[4 * q + 2] + ao[4 * q + 2];
+      for (int c = 0; c < 4; ++c) ae[4 * q + c] = ao[4 * q + c] = 0.0;
       fx[q] = fxq;
       fy[q] = fyq;
+      tq[q] = tqq;
       const double vx0 = vx[q], vy0 = vy[q], w0 = w[q];
       const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
       const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);

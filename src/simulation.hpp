@@ -5,20 +5,23 @@
 //   1. the ball-ball list is rebuilt if some particle moved by more than half the skin since the
 //      last build; the ball-wall list (wider skin) if a particle and a wall together moved by
 //      more than its skin;
-//   2. ball-ball contacts are evaluated and their forces added to both particles, band by band;
-//   3. ball-wall contacts likewise (serially: they are few); the wall resultants are summed and the
-//      controllers (servo) set the wall velocities from them;
-//   4. per particle, in parallel: gravity, local damping and the centred (leapfrog) update of PFC;
+//   2. ball-ball contacts are evaluated band by band and their forces added to both particles'
+//      accumulators (one set for the even bands, one for the odd);
+//   3. ball-wall contacts likewise, per block of particles, into the even set; the wall resultants
+//      are summed and the controllers (servo) set the wall velocities from them;
+//   4. per particle, in parallel: the two accumulator sets added (and cleared), gravity, local
+//      damping and the centred (leapfrog) update of PFC;
 //   5. walls translate.
 //
 // Race-free and deterministic by construction. Particles are kept in a spatial order and cut into
 // bands of B consecutive indices, B chosen at each rebuild (from the data, never from the thread
 // count) so that every contact joins a particle of band b (its i) to one of band b or b + 1.
-// Contacts are handed out by the band of their i: all even bands run in parallel, then all odd
-// bands. No two bands of a phase touch the same particle, and every particle receives its
-// contributions in an order fixed by the bands alone (contacts in list order, even phase first),
-// so no atomics are needed and 1, 2 or 4 threads give the same bits. Reductions (energies,
-// displacements) are summed per band or fixed block and then over blocks in order.
+// Contacts are handed out by the band of their i; even bands write one set of accumulators, odd
+// bands the other, so no two bands running at once touch the same sum, and every particle
+// receives its contributions in an order fixed by the bands alone (contacts in list order within
+// a band, the two sets added in a fixed order): no atomics, and 1, 2 or 4 threads give the same
+// bits. Reductions (energies, displacements) are summed per band or fixed block and then over
+// blocks in order.
 #include <array>
 #include <cstdint>
 #include <functional>

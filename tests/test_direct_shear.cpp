@@ -17,9 +17,13 @@ namespace fs = std::filesystem;
 
 const std::string kSamples = std::string(GRANSHEAR_SOURCE_DIR) + "/studies/samples.json";
 
-/// A small case of the coarse sand: 12 x 6 mm box, about 310 disks.
+/// A small case of the coarse sand: 12 x 6 mm box, about 310 disks. As in studies/quick.json, the
+/// speed bound is 10 m/s: in a box this small, releasing the expansion stress at the start of
+/// consolidation kicks the odd rattler to about 1 m/s (1.03 m/s at mu_r 0 with one summation
+/// order), which the default bound of 1 m/s would call unphysical.
 CaseConfig small_case(double mu_r, double shear_mm, std::uint64_t seed = 1) {
   nlohmann::json j = {
+      {"max_particle_speed", 10.0},
       {"sample", {{"library", kSamples}, {"name", "coarse"}, {"seed", seed}}},
       {"box", {{"length", 0.012}, {"height", 0.006}, {"extension_length", 1e-3 * shear_mm + 5e-4}}},
       {"contact", {{"ball_ball", {{"rolling_friction", mu_r}}}}},
@@ -119,7 +123,8 @@ TEST(DirectShear, RollingResistanceRaisesThePeakAndTheServoHoldsTheStress) {
   // 2D disks with mu = 0.5: peak friction angles of about 20-35 degrees without rolling
   // resistance (tau/sigma 0.35-0.75), rising with mu_r (towards the 50-58 degrees of angular
   // particles); a small box and a fast shear widen it. The peak of this 250-disk specimen is
-  // sensitive to rounding: two orders of the same force sums gave 1.28 and 1.47 at mu_r 0.4.
+  // sensitive to rounding: three orders of the same force sums gave 1.20, 1.28 and 1.47 at
+  // mu_r 0.4.
   EXPECT_GT(r0, 0.3);
   EXPECT_LT(r0, 0.9);
   EXPECT_LT(r4, 1.6);
