@@ -26,6 +26,51 @@ double sum_lanes(const std::array<double, kLanes>& p) {
 
 }  // namespace
 
+void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
+                           const double* vx, const double* vy, const double* w, std::int64_t lo,
+                           std::int64_t hi) {
+  std::int64_t q = lo;
+#ifdef GRANSHEAR_PAIR_AVX512
+  // Eight particles at a time: the 8 x 8 transpose of (x, y, r, 0, vx, vy, w, 0).
+  const __m512d z = _mm512_setzero_pd();
+  for (; q + 8 <= hi; q += 8) {
+    const __m512d X = _mm512_loadu_pd(x + q), Y = _mm512_loadu_pd(y + q);
+    const __m512d R = _mm512_loadu_pd(r + q), VX = _mm512_loadu_pd(vx + q);
+    const __m512d VY = _mm512_loadu_pd(vy + q), W = _mm512_loadu_pd(w + q);
+    // 128-bit blocks of particle pairs: u0 = (x0 y0 | x2 y2 | x4 y4 | x6 y6), u1 the odd ones.
+    const __m512d u0 = _mm512_unpacklo_pd(X, Y), u1 = _mm512_unpackhi_pd(X, Y);
+    const __m512d u2 = _mm512_unpacklo_pd(R, z), u3 = _mm512_unpackhi_pd(R, z);
+    const __m512d u4 = _mm512_unpacklo_pd(VX, VY), u5 = _mm512_unpackhi_pd(VX, VY);
+    const __m512d u6 = _mm512_unpacklo_pd(W, z), u7 = _mm512_unpackhi_pd(W, z);
+    // 0x88 takes blocks 0, 2 of each operand, 0xDD blocks 1, 3.
+    const __m512d s0 = _mm512_shuffle_f64x2(u0, u2, 0x88), s1 = _mm512_shuffle_f64x2(u4, u6, 0x88);
+    const __m512d s2 = _mm512_shuffle_f64x2(u0, u2, 0xDD), s3 = _mm512_shuffle_f64x2(u4, u6, 0xDD);
+    const __m512d s4 = _mm512_shuffle_f64x2(u1, u3, 0x88), s5 = _mm512_shuffle_f64x2(u5, u7, 0x88);
+    const __m512d s6 = _mm512_shuffle_f64x2(u1, u3, 0xDD), s7 = _mm512_shuffle_f64x2(u5, u7, 0xDD);
+    double* out = rec + 8 * q;
+    _mm512_store_pd(out, _mm512_shuffle_f64x2(s0, s1, 0x88));       // particle q
+    _mm512_store_pd(out + 8, _mm512_shuffle_f64x2(s4, s5, 0x88));   // q + 1
+    _mm512_store_pd(out + 16, _mm512_shuffle_f64x2(s2, s3, 0x88));  // q + 2
+    _mm512_store_pd(out + 24, _mm512_shuffle_f64x2(s6, s7, 0x88));  // q + 3
+    _mm512_store_pd(out + 32, _mm512_shuffle_f64x2(s0, s1, 0xDD));  // q + 4
+    _mm512_store_pd(out + 40, _mm512_shuffle_f64x2(s4, s5, 0xDD));  // q + 5
+    _mm512_store_pd(out + 48, _mm512_shuffle_f64x2(s2, s3, 0xDD));  // q + 6
+    _mm512_store_pd(out + 56, _mm512_shuffle_f64x2(s6, s7, 0xDD));  // q + 7
+  }
+#endif
+  for (; q < hi; ++q) {
+    double* out = rec + 8 * q;
+    out[0] = x[q];
+    out[1] = y[q];
+    out[2] = r[q];
+    out[3] = 0.0;
+    out[4] = vx[q];
+    out[5] = vy[q];
+    out[6] = w[q];
+    out[7] = 0.0;
+  }
+}
+
 PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int32_t hi) {
   const ContactConstants& c = d.c;
   const double half_inv_ks = c.half_inv_ks;
@@ -88,10 +133,22 @@ bool pair_simd_available() {
 
 namespace {
 
-// The masked form (all lanes on) of the gather: the unmasked intrinsic trips GCC 12's
-// uninitialised-value warning.
-inline __m512d gather(__m256i idx, const double* base) {
-  return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xFF, idx, base, 8);
+// Components c, c + 1, c + 2 of eight particle records (8 doubles each, 64-byte aligned) as three
+// vectors, lane l from record idx[l]: eight 4-wide loads and a transpose, the values unchanged.
+inline void load_records(const double* rec, const std::int32_t* idx, int c, __m512d& a, __m512d& b,
+                         __m512d& e) {
+  auto row = [&](int l) { return _mm256_load_pd(rec + 8 * static_cast<std::size_t>(idx[l]) + c); };
+  // z0 = (row 0 | row 2), z1 = (row 1 | row 3), z2 = (row 4 | row 6), z3 = (row 5 | row 7)
+  const __m512d z0 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(0)), row(2), 1);
+  const __m512d z1 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(1)), row(3), 1);
+  const __m512d z2 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(4)), row(6), 1);
+  const __m512d z3 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(5)), row(7), 1);
+  // Within each 128-bit block: (first components, third components) and (second, fourth).
+  const __m512d t0 = _mm512_unpacklo_pd(z0, z1), t1 = _mm512_unpackhi_pd(z0, z1);
+  const __m512d t2 = _mm512_unpacklo_pd(z2, z3), t3 = _mm512_unpackhi_pd(z2, z3);
+  a = _mm512_shuffle_f64x2(t0, t2, 0x88);  // blocks 0, 2 of t0 then of t2: rows 0-7
+  b = _mm512_shuffle_f64x2(t1, t3, 0x88);
+  e = _mm512_shuffle_f64x2(t0, t2, 0xDD);  // blocks 1, 3
 }
 
 // Each line below is the vector form of one line of pair_forces_scalar/evaluate_contact, with the
@@ -119,9 +176,11 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
     const __m256i first = _mm256_set1_epi32(d.ci[k]);
     const __m256i vi = _mm256_mask_loadu_epi32(first, valid, d.ci + k);
     const __m256i vj = _mm256_mask_loadu_epi32(first, valid, d.cj + k);
-    const __m512d xi = gather(vi, d.x), xj = gather(vj, d.x);
-    const __m512d yi = gather(vi, d.y), yj = gather(vj, d.y);
-    const __m512d ri = gather(vi, d.r), rj = gather(vj, d.r);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(bi), vi);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(bj), vj);
+    __m512d xi, yi, ri, xj, yj, rj;
+    load_records(d.rec, bi, 0, xi, yi, ri);
+    load_records(d.rec, bj, 0, xj, yj, rj);
 
     const __m512d dx = _mm512_sub_pd(xj, xi), dy = _mm512_sub_pd(yj, yi);
     const __m512d rsum = _mm512_add_pd(ri, rj);
@@ -143,9 +202,9 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
     __m512d fs_new = zero, m_new = zero, fn = zero;
     __m512d slip = open_slip, roll = open_roll;
     if (touch) {
-      const __m512d vxi = gather(vi, d.vx), vxj = gather(vj, d.vx);
-      const __m512d vyi = gather(vi, d.vy), vyj = gather(vj, d.vy);
-      const __m512d wi = gather(vi, d.w), wj = gather(vj, d.w);
+      __m512d vxi, vyi, wi, vxj, vyj, wj;
+      load_records(d.rec, bi, 4, vxi, vyi, wi);
+      load_records(d.rec, bj, 4, vxj, vyj, wj);
       const __m512d dist = _mm512_sqrt_pd(d2);
       const __m512d inv = _mm512_div_pd(one, dist);
       const __m512d nx = _mm512_mul_pd(dx, inv), ny = _mm512_mul_pd(dy, inv);
@@ -221,8 +280,6 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
     rows_j[1] = _mm512_permutex2var_pd(abj_o, lo_idx, cj_o);
     rows_j[2] = _mm512_permutex2var_pd(abj_e, hi_idx, cj_e);
     rows_j[3] = _mm512_permutex2var_pd(abj_o, hi_idx, cj_o);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(bi), vi);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(bj), vj);
     double* __restrict acc = d.acc;
     for (int l = 0; l < kLanes; ++l) {
       // lane l sits in register (l >> 2) * 2 + (l & 1), half (l >> 1) & 1

@@ -3,7 +3,8 @@
 // onto the particles in contact order, contact history updated, dissipation summed.
 //
 // Two implementations give the same bits: a scalar one (any CPU, dashpots included) and an AVX-512
-// one that evaluates eight contacts per instruction and scatters them in the same order. Both
+// one that evaluates eight contacts per instruction (particle state read from one-cache-line
+// records, transposed in registers) and scatters them in the same order. Both
 // evaluate exactly the operations of `evaluate_contact` (contact_law.hpp) in the same order, and
 // both sum the dissipation into eight partial sums (contact k goes to partial (k - lo) mod 8,
 // the partials are added in lane order at the end), so the choice never changes a result.
@@ -31,6 +32,9 @@ struct PairKernelData {
   const double* w = nullptr;
   const double* r = nullptr;
   const double* inv_m = nullptr;
+  /// The same particle state as records, one cache line per particle, 64-byte aligned:
+  /// (x, y, r, 0, v_x, v_y, omega, 0). Read by the AVX-512 loop instead of the arrays above.
+  const double* rec = nullptr;
   /// Force and torque accumulators, four per particle: (F_x [N/m], F_y [N/m], T [N m/m], 0),
   /// 32-byte aligned.
   double* acc = nullptr;
@@ -47,6 +51,12 @@ struct PairEnergy {
   double slip = 0.0;
   double rolling = 0.0;
 };
+
+/// Writes the records (x, y, r, 0, v_x, v_y, omega, 0) of particles [lo, hi) into rec (8 doubles
+/// per particle, 64-byte aligned, lo a multiple of 8).
+void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
+                           const double* vx, const double* vy, const double* w, std::int64_t lo,
+                           std::int64_t hi);
 
 /// Portable implementation.
 PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int32_t hi);

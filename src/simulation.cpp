@@ -158,6 +158,7 @@ void Simulation::rebuild_neighbors() {
   // contacts, which stop after the distance test.
   pairs_.partition_touching(band_, n);
   pairs_.update_radii(p_.r);  // in the final order
+  records_stale_ = true;      // particles may have been reordered
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
   x_ref_ = p_.x;
@@ -166,6 +167,14 @@ void Simulation::rebuild_neighbors() {
   if (walls_stale) rebuild_wall_list();
   force_rebuild_ = false;
   ++builds_;
+}
+
+void Simulation::pack_records() {
+  const std::size_t n = p_.size();
+  if (rec_.size() != 8 * n) rec_.assign(8 * n, 0.0);
+  pack_particle_records(rec_.data(), p_.x.data(), p_.y.data(), p_.r.data(), p_.vx.data(),
+                        p_.vy.data(), p_.w.data(), 0, static_cast<std::int64_t>(n));
+  records_stale_ = false;
 }
 
 void Simulation::pair_band(const PairKernelData& base, std::size_t band,
@@ -219,6 +228,8 @@ void Simulation::compute_pair_forces() {
   base.w = p_.w.data();
   base.r = p_.r.data();
   base.inv_m = p_.inv_m.data();
+  if (records_stale_) pack_records();
+  base.rec = rec_.data();
   base.c = bb_;
   base.dt = dt_;
 #pragma omp parallel if (nbands > 1)
@@ -389,6 +400,11 @@ void Simulation::integrate() {
   double* __restrict tq = p_.t.data();
   double* __restrict ae = acc_even_.data();
   double* __restrict ao = acc_odd_.data();
+  if (rec_.size() != 8 * n) {
+    rec_.assign(8 * n, 0.0);
+    records_stale_ = true;
+  }
+  double* __restrict rc = rec_.data();
   const double* __restrict r = p_.r.data();
   const double* __restrict inv_m = p_.inv_m.data();
   const double* __restrict inv_i = p_.inv_i.data();
@@ -444,6 +460,8 @@ void Simulation::integrate() {
       const double dd = ddx * ddx + ddy * ddy;
       d2max = d2max > dd ? d2max : dd;
     }
+    // The contact loop's copy of this block, while it is in the cache.
+    pack_particle_records(rc, x, y, r, vx, vy, w, lo, hi);
     block_scratch_[b] = {lane_sum(e_damp, 0, hi - lo), gravity ? lane_sum(e_grav, 0, hi - lo) : 0.0,
                          d2max};
   }

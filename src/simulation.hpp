@@ -83,7 +83,12 @@ class Simulation {
   void clear_controllers() { controllers_.clear(); }
 
   // --- state -----------------------------------------------------------------------------------
-  Particles& particles() { return p_; }
+  /// Mutable access marks the particle records (see rec_) stale: they are rebuilt before the
+  /// next force evaluation.
+  Particles& particles() {
+    records_stale_ = true;
+    return p_;
+  }
   const Particles& particles() const { return p_; }
   std::vector<Wall>& walls() { return walls_; }
   const std::vector<Wall>& walls() const { return walls_; }
@@ -194,6 +199,12 @@ class Simulation {
   /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
   /// particle (see compute_pair_forces).
   AlignedDoubles acc_even_, acc_odd_;
+  /// The contact loop's copy of the particle state, one cache line per particle:
+  /// (x, y, r, 0, v_x, v_y, omega, 0). Written by the integration after each update, and whole
+  /// (pack_records) after a rebuild or any mutable access to the particles.
+  AlignedDoubles rec_;
+  bool records_stale_ = true;
+  void pack_records();
   std::vector<double> odd_dash_fx_, odd_dash_fy_, odd_dash_t_;
   std::vector<double> vx_old_, vy_old_, w_old_;  ///< velocities before the update (dashpots)
   bool timers_on_ = false;

@@ -20,6 +20,7 @@ struct Scene {
   std::vector<std::int32_t> ci, cj;
   std::vector<double> fs, moment, fn, rbar, inv_rbar2;
   AlignedDoubles acc;
+  AlignedDoubles rec;  // (x, y, r, 0, vx, vy, w, 0) per particle, as the engine packs them
 };
 
 Scene random_scene(std::size_t n, std::size_t contacts, unsigned seed) {
@@ -88,6 +89,12 @@ PairKernelData bind(Scene& s, bool rolling) {
   d.r = s.r.data();
   d.inv_m = s.inv_m.data();
   d.acc = s.acc.data();
+  s.rec.assign(8 * s.x.size(), 0.0);
+  for (std::size_t q = 0; q < s.x.size(); ++q) {
+    const double row[8] = {s.x[q], s.y[q], s.r[q], 0.0, s.vx[q], s.vy[q], s.w[q], 0.0};
+    std::copy(row, row + 8, s.rec.begin() + static_cast<std::ptrdiff_t>(8 * q));
+  }
+  d.rec = s.rec.data();
   ContactParams p;
   p.normal_stiffness = 1.5e8;
   p.shear_stiffness = 1.0e8;
@@ -143,6 +150,27 @@ TEST(PairKernel, SimdGivesTheScalarBitsOnRandomContacts) {
       if (rolling) {
         EXPECT_GT(e.rolling, 0.0);
       }
+    }
+  }
+}
+
+TEST(PairKernel, RecordsHoldEachParticlesStateInOneCacheLine) {
+  // Every field of every record, for ranges that start on a multiple of 8 and end anywhere (the
+  // vector transpose and the scalar tail), and nothing outside the range touched.
+  const Scene s = random_scene(64, 40, 3);
+  for (const std::int64_t hi : {8, 13, 16, 31, 64}) {
+    AlignedDoubles rec(8 * 64, -1.0);
+    pack_particle_records(rec.data(), s.x.data(), s.y.data(), s.r.data(), s.vx.data(), s.vy.data(),
+                          s.w.data(), 8, hi);
+    for (std::int64_t q = 0; q < 64; ++q) {
+      const double* row = rec.data() + 8 * q;
+      if (q < 8 || q >= hi) {
+        for (int c = 0; c < 8; ++c) ASSERT_EQ(row[c], -1.0) << "record " << q << " written";
+        continue;
+      }
+      const double want[8] = {s.x[q], s.y[q], s.r[q], 0.0, s.vx[q], s.vy[q], s.w[q], 0.0};
+      for (int c = 0; c < 8; ++c)
+        ASSERT_TRUE(same_bits(row[c], want[c])) << "record " << q << " field " << c;
     }
   }
 }
