@@ -846,8 +846,8 @@ def section_runtime(data):
             ["mean wall_seconds", f"{np.mean(list(walls.values())):.1f} s"],
             ["threads per case", ", ".join(str(t) for t in threads)],
             ["particle-steps, all cases", f"{psteps:.3g}"],
-            ["elapsed, first start to last finish (status.json)",
-             f"{max(ends) - min(starts):.1f} s" if starts and ends else "-"],
+            ["elapsed, first start to last finish (status.json; includes any gaps between "
+             "sessions)", f"{max(ends) - min(starts):.1f} s" if starts and ends else "-"],
         ]), ""]
     else:
         out += ["No timing.json found: the run times are unknown.", ""]
@@ -874,7 +874,41 @@ def section_runtime(data):
                     "grouped, not in the physics, so a case's numbers can differ from another "
                     "build's in the last digits and, through the chaotic dynamics of a granular "
                     "packing, by a few per cent in peak values.", ""]
+        out += build_speed(data, ncpu)
     return "\n".join(out)
+
+
+def build_speed(data, ncpu):
+    """Wall time per particle-step of each build, from the cases run in one session on it, and
+    what the whole matrix would take at the fastest build's rate."""
+    rates = {}
+    for cid, t in data.timing.items():
+        pv = data.provenances.get(cid, {})
+        if not t or t.get("sessions", 1) != 1 or not t.get("wall_seconds"):
+            continue
+        rates.setdefault(pv.get("commit", "?"), []).append(
+            (cid, 1e9 * t["wall_seconds"] / t["particle_steps"]))
+    if not rates:
+        return []
+    rows = []
+    for commit, v in sorted(rates.items(), key=lambda kv: np.median([r for _, r in kv[1]])):
+        rows.append([commit, f"{np.median([r for _, r in v]):.1f}",
+                     f"{min(r for _, r in v):.1f}-{max(r for _, r in v):.1f}",
+                     ", ".join(c for c, _ in sorted(v))])
+    out = ["Speed of each build in these runs (wall time per particle-step of the cases run in one "
+           "session; each case on one thread, cases side by side, so the host's load is "
+           "included):", "",
+           md_table(["commit", "median [ns]", "range [ns]", "cases"], rows), ""]
+    best = min(rates, key=lambda c: np.median([r for _, r in rates[c]]))
+    ns = np.median([r for _, r in rates[best]])
+    psteps = sum(t.get("particle_steps", 0) for t in data.timing.values() if t)
+    jobs = max(1, ncpu or 1)
+    est = psteps * ns * 1e-9 / jobs
+    out += [f"At the rate of build {best} ({ns:.1f} ns per particle-step) the {len(data.timing)} "
+            f"cases ({psteps:.3g} particle-steps) would take about {est / 3600:.1f} h with {jobs} "
+            "cases at a time (an estimate from the rate, not a run; the largest cases, whose "
+            "contact counts differ, may not run at the same rate).", ""]
+    return out
 
 
 def section_tables(data):
