@@ -871,9 +871,10 @@ def section_runtime(data):
         out += [md_table(["commit", "cases"], [[k, ", ".join(v)] for k, v in builds.items()]), ""]
         if len(builds) > 1:
             out += ["The cases did not all run on one build. Builds differ in how force sums are "
-                    "grouped, not in the physics, so a case's numbers can differ from another "
-                    "build's in the last digits and, through the chaotic dynamics of a granular "
-                    "packing, by a few per cent in peak values.", ""]
+                    "grouped, not in the physics; through the chaotic dynamics of a granular "
+                    "packing a last-digit difference grows into a different realisation of the "
+                    "same test. How far apart two realisations land is measured only by repeat "
+                    "runs (`--repeat`, next section if given).", ""]
         out += build_speed(data, ncpu)
     return "\n".join(out)
 
@@ -909,6 +910,55 @@ def build_speed(data, ncpu):
             "cases at a time (an estimate from the rate, not a run; the largest cases, whose "
             "contact counts differ, may not run at the same rate).", ""]
     return out
+
+
+REPEAT_KEYS = [("peak_shear_stress_kPa", "peak tau [kPa]"),
+               ("final_vertical_disp_mm", "final dy [mm]"),
+               ("coordination_final", "Z final"),
+               ("porosity_consolidated", "porosity consolidated")]
+
+
+def section_repeats(data, repeat_dirs):
+    """Cases run again (another build or session) in other results folders, side by side."""
+    rows, diffs = [], {k: [] for k, _ in REPEAT_KEYS}
+    for rdir in repeat_dirs:
+        for cid in sorted(data.done):
+            rs = read_json(Path(rdir) / cid / "summary.json")
+            if not rs:
+                continue
+            s = data.case_summary[cid]
+            b0 = data.provenances.get(cid, {}).get("commit", "?")
+            b1 = (read_json(Path(rdir) / cid / "provenance.json") or {}).get("commit", "?")
+            row = [cid, f"{b0} / {b1}"]
+            for k, _ in REPEAT_KEYS:
+                a, b = s.get(k), rs.get(k)
+                if a is None or b is None:
+                    row.append("-")
+                    continue
+                rel = (b - a) / abs(a) if a else float("nan")
+                diffs[k].append(rel)
+                row.append(f"{fmt(a)} / {fmt(b)} ({100 * rel:+.1f} %)")
+            rows.append(row)
+    out = ["## Repeat runs", ""]
+    if not rows:
+        return "\n".join(out + ["No case of this study was found in the repeat folders "
+                                 f"({', '.join(str(d) for d in repeat_dirs)}).", ""])
+    out += [f"Cases run a second time into {', '.join(f'`{d}`' for d in repeat_dirs)} (same "
+            "study file, each specimen generated anew by the same procedure; build of the batch "
+            "/ of the repeat). The "
+            "differences are those between two realisations of the same test, and set the "
+            "resolution of the comparisons below: a difference between two cases smaller than "
+            "these says nothing.", "",
+            md_table(["case", "builds"] + [f"{label} batch / repeat" for _, label in REPEAT_KEYS],
+                     rows), ""]
+    peak = [abs(v) for v in diffs["peak_shear_stress_kPa"]]
+    dy = [abs(v) for v in diffs["final_vertical_disp_mm"]]
+    if peak:
+        out += [f"Largest difference over {len(peak)} repeated case(s): peak shear stress "
+                f"{100 * max(peak):.1f} % (median {100 * float(np.median(peak)):.1f} %), final "
+                f"vertical displacement {100 * max(dy):.1f} % (median "
+                f"{100 * float(np.median(dy)):.1f} %)." if dy else "", ""]
+    return "\n".join(out)
 
 
 def section_tables(data):
@@ -1071,7 +1121,7 @@ def section_notes(data, facts):
                      [f"- {n}" for n in notes] + [""])
 
 
-def write_report(data, paper, figures_dir, out_path):
+def write_report(data, paper, figures_dir, out_path, repeat_dirs=()):
     facts = Facts(data, paper)
     checks = build_checks(data, facts)
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -1083,7 +1133,10 @@ def write_report(data, paper, figures_dir, out_path):
             "results with *DEM modeling direct shearing behavior of sand considering anti-rotation "
             f"of particle* (PFC2D, 150 kPa). Overall: {overall}; of {len(checks)} claims, " +
             ", ".join(f"{n} {v}" for v, n in counts.items() if n) + ".", ""]
-    parts = [section_setup(data, paper), section_runtime(data), section_tables(data),
+    parts = [section_setup(data, paper), section_runtime(data)]
+    if repeat_dirs:
+        parts.append(section_repeats(data, repeat_dirs))
+    parts += [section_tables(data),
              section_figures(data, figures_dir, out_path.parent), section_conclusions(checks),
              section_notes(data, facts)]
     out_path.write_text("\n".join(head + parts).rstrip() + "\n")
@@ -1097,13 +1150,19 @@ def main(argv=None):
                     help="the study file of the full paper study (default studies/paper.json)")
     ap.add_argument("--out", help="report file (default RESULTS_DIR/REPORT.md)")
     ap.add_argument("--figures", help="figures folder (default RESULTS_DIR/figures)")
+    ap.add_argument("--repeat", action="append", default=[], metavar="DIR",
+                    help="a results folder holding some of the same cases run again (another "
+                         "build or session); the report compares them (may be repeated)")
     args = ap.parse_args(argv)
+    for d in args.repeat:
+        if not Path(d).is_dir():
+            raise SystemExit(f"error: --repeat {d}: no such folder")
     data = StudyData(args.results)
     out = Path(args.out) if args.out else data.results / "REPORT.md"
     figures = Path(args.figures) if args.figures else data.results / "figures"
     out.parent.mkdir(parents=True, exist_ok=True)
     checks = write_report(data, load_paper(args.paper_study_file), figures.resolve(),
-                          out.resolve())
+                          out.resolve(), args.repeat)
     for c in checks.values():
         print(f"{c.cid:5s} {c.verdict:18s} {c.claim}")
     print(f"wrote {out}")

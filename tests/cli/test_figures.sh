@@ -176,6 +176,37 @@ else
   done <<< "$links"
 fi
 
+# --- repeat runs: one case "run again" with a peak 10 % higher ----------------------------------
+repeat="$work/repeat"
+case_id=$(basename "$(dirname "$(ls "$results"/*/summary.json | head -n 1)")")
+mkdir -p "$repeat/$case_id"
+cp "$results/$case_id/provenance.json" "$repeat/$case_id/" 2>/dev/null || true
+"$python" - "$results/$case_id/summary.json" "$repeat/$case_id/summary.json" <<'EOF'
+import json, sys
+s = json.load(open(sys.argv[1]))
+s["peak_shear_stress_kPa"] *= 1.1
+json.dump(s, open(sys.argv[2], "w"))
+EOF
+if "$python" "$src/scripts/report.py" "$results" --paper-study-file "$src/studies/paper.json" \
+  --out "$work/REPORT-repeat.md" --repeat "$repeat" > "$work/report-repeat.log" 2>&1; then
+  if grep -q "^## Repeat runs" "$work/REPORT-repeat.md" &&
+    grep -E "^\| $case_id \|" "$work/REPORT-repeat.md" | grep -qF "(+10.0 %)"; then
+    pass "the repeat section shows the +10.0 % peak of $case_id"
+  else
+    fail "the repeat section lacks $case_id with +10.0 %: $(grep -A6 '^## Repeat' "$work/REPORT-repeat.md")"
+  fi
+else
+  fail "report.py --repeat exited with an error: $(tail -n 5 "$work/report-repeat.log")"
+fi
+if "$python" "$src/scripts/report.py" "$results" --out "$work/REPORT-bad.md" \
+  --repeat "$work/no-such-folder" > "$work/report-bad.log" 2>&1; then
+  fail "report.py accepted a --repeat folder that does not exist"
+elif [[ -e "$work/REPORT-bad.md" ]]; then
+  fail "report.py wrote a report although its --repeat folder does not exist"
+else
+  pass "report.py rejects a missing --repeat folder and writes nothing"
+fi
+
 if [[ $failures -gt 0 ]]; then
   echo "$failures check(s) failed" >&2
   exit 1
