@@ -559,7 +559,8 @@ def main(argv=None):
         fig = make()
         for ext in ("png", "pdf"):
             path = out / f"{stem}.{ext}"
-            fig.savefig(path, dpi=DPI)
+            # No creation date in the PDF: the same data give the same file.
+            fig.savefig(path, dpi=DPI, metadata={"CreationDate": None} if ext == "pdf" else None)
             written.append(path)
         plt.close(fig)
     print("files written:")

@@ -31,9 +31,12 @@ status=0
 "$here/build/dem" study run "$study" --results "$results" "${args[@]}" || status=$?
 if [ "$status" -eq 130 ]; then exit 130; fi
 /usr/bin/python3 "$here/scripts/figures.py" "$results"
-/usr/bin/python3 "$here/scripts/report.py" "$results"
-# Keep the small results in the repository: tables, time series (thinned), figures, report.
+# Repeat runs kept in the repository (results/<study>/repeat) join the report's comparison.
 keep="$here/results/$name"
+repeat=()
+if [ -d "$keep/repeat" ]; then repeat=(--repeat "$keep/repeat"); fi
+/usr/bin/python3 "$here/scripts/report.py" "$results" "${repeat[@]}"
+# Keep the small results in the repository: tables, time series (thinned), figures, report.
 mkdir -p "$keep/figures" "$keep/timeseries"
 cp "$results"/summary.csv "$results"/pivot_*.csv "$results/REPORT.md" "$keep/"
 cp "$results"/figures/*.png "$results"/figures/*.pdf "$keep/figures/" 2>/dev/null || true
