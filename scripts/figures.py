@@ -33,6 +33,7 @@ fig12 (2.4 M + 0.8, 2.6 S + 0.8). A missing case leaves its curve out or its pan
 note on stdout; the list of files written is printed at the end.
 """
 import argparse
+import io
 import json
 import math
 import sys
@@ -44,6 +45,7 @@ matplotlib.use("Agg")
 import h5py  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib import patheffects  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
@@ -337,8 +339,9 @@ def fig_force_chains(study):
                 empty_panel(ax)
                 continue
             draw_walls(ax, snap)
+            # Rasterised inside the vector PDF: tens of thousands of segments per panel.
             lc = LineCollection(snap["segments"], linewidths=lw_max * snap["normal_force"] / fmax,
-                                colors="firebrick", capstyle="round")
+                                colors="firebrick", capstyle="round", rasterized=True)
             ax.add_collection(lc)
             set_box_limits(ax, snap)
             ax.text(0.99, 0.99, f"{len(snap['normal_force'])} contacts", transform=ax.transAxes,
@@ -559,8 +562,16 @@ def main(argv=None):
         fig = make()
         for ext in ("png", "pdf"):
             path = out / f"{stem}.{ext}"
-            # No creation date in the PDF: the same data give the same file.
-            fig.savefig(path, dpi=DPI, metadata={"CreationDate": None} if ext == "pdf" else None)
+            if ext == "pdf":
+                # No creation date in the PDF: the same data give the same file.
+                fig.savefig(path, dpi=DPI, metadata={"CreationDate": None})
+            else:
+                # A 256-colour palette: a third of the size for the same look (the plots use
+                # few colours; the colour maps have 256 entries).
+                buf = io.BytesIO()
+                fig.savefig(buf, dpi=DPI, format="png")
+                buf.seek(0)
+                Image.open(buf).convert("RGB").quantize(256).save(path, optimize=True)
             written.append(path)
         plt.close(fig)
     print("files written:")
