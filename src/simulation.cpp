@@ -146,6 +146,7 @@ void Simulation::rebuild_neighbors() {
       for (std::size_t k = 0; k < n; ++k) old_to_new[perm[k]] = static_cast<std::int32_t>(k);
       pairs_.remap(old_to_new, n);
       wcon_.remap(old_to_new);
+      records_stale_ = true;  // the records follow the old order
     }
   }
   pairs_.rebuild(find_pair_candidates(p_, skin_), n);
@@ -158,7 +159,6 @@ void Simulation::rebuild_neighbors() {
   // contacts, which stop after the distance test.
   pairs_.partition_touching(band_, n);
   pairs_.update_radii(p_.r);  // in the final order
-  records_stale_ = true;      // particles may have been reordered
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
   x_ref_ = p_.x;
@@ -400,11 +400,7 @@ void Simulation::integrate() {
   double* __restrict tq = p_.t.data();
   double* __restrict ae = acc_even_.data();
   double* __restrict ao = acc_odd_.data();
-  if (rec_.size() != 8 * n) {
-    rec_.assign(8 * n, 0.0);
-    records_stale_ = true;
-  }
-  double* __restrict rc = rec_.data();
+  double* __restrict rc = rec_.data();  // sized by compute_pair_forces (pack_records)
   const double* __restrict r = p_.r.data();
   const double* __restrict inv_m = p_.inv_m.data();
   const double* __restrict inv_i = p_.inv_i.data();

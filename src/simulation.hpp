@@ -201,7 +201,7 @@ class Simulation {
   AlignedDoubles acc_even_, acc_odd_;
   /// The contact loop's copy of the particle state, one cache line per particle:
   /// (x, y, r, 0, v_x, v_y, omega, 0). Written by the integration after each update, and whole
-  /// (pack_records) after a rebuild or any mutable access to the particles.
+  /// (pack_records) after a reordering or any mutable access to the particles.
   AlignedDoubles rec_;
   bool records_stale_ = true;
   void pack_records();
