@@ -137,6 +137,7 @@ int run_bench(const BenchOptions& opt) {
   walls[kTopPlaten].a.y = walls[kTopPlaten].b.y = pk.platen_y;
   EngineParams engine = bench_engine();
   if (opt.skin_fraction >= 0.0) engine.skin_fraction = opt.skin_fraction;
+  engine.fused_step = !opt.phased;
   Simulation sim(engine, std::move(pk.p), walls);
   sim.set_time_step(kSafety * sim.critical_time_step());
   PlatenServo servo;
@@ -179,11 +180,17 @@ int run_bench(const BenchOptions& opt) {
   }
   const auto& tm = sim.timers();
   const double per = 1e9 / (static_cast<double>(n) * static_cast<double>(opt.steps));
-  fmt::print(stderr,
-             "phases [ns/particle-step]: neighbour {:.2f}, ball-ball {:.2f}, walls+servo {:.2f}, "
-             "integrate {:.2f}\n",
-             tm[0] * per, tm[1] * per, tm[2] * per, tm[3] * per);
-  if (!opt.no_append) {
+  if (opt.phased)
+    fmt::print(stderr,
+               "phases [ns/particle-step]: neighbour {:.2f}, ball-ball {:.2f}, walls+servo {:.2f}, "
+               "integrate {:.2f}\n",
+               tm[0] * per, tm[1] * per, tm[2] * per, tm[3] * per);
+  else
+    fmt::print(stderr,
+               "phases [ns/particle-step]: neighbour {:.2f}, band pass (ball-ball, walls, "
+               "integration) {:.2f}, wall sums+servo {:.2f}\n",
+               tm[0] * per, tm[4] * per, tm[2] * per);
+  if (!opt.no_append && !opt.phased) {
     const std::string csv = opt.csv_path.empty()
                                 ? std::string(GRANSHEAR_SOURCE_DIR) + "/results/bench/bench.csv"
                                 : opt.csv_path;

@@ -18,6 +18,9 @@ struct BenchOptions {
   std::string csv_path;   ///< default: <source>/results/bench/bench.csv
   bool no_append = false;
   double skin_fraction = -1.0;  ///< Verlet skin / smallest radius; < 0: the engine's default
+  /// Step in three passes (contacts, walls, integration) instead of the fused band pass: a
+  /// diagnostic (per-phase times, the gain of the fusion); its row is never appended.
+  bool phased = false;
   std::string command_line;
 };
 

@@ -174,6 +174,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   b->add_option("--csv", bench.csv_path, "CSV file the result row is appended to");
   b->add_flag("--no-append", bench.no_append, "Do not append the row to the CSV file");
+  b->add_flag("--phased", bench.phased,
+              "Step in three passes over all particles (contacts, walls, integration) instead of "
+              "the fused band pass: same trajectory, per-phase times; implies --no-append");
 
   try {
     app.parse(argc, argv);

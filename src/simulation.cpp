@@ -1,11 +1,15 @@
 #include "simulation.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
 #include <stdexcept>
+#include <thread>
+
+#include <omp.h>
 
 namespace gs {
 namespace {
@@ -177,6 +181,27 @@ void Simulation::pack_records() {
   records_stale_ = false;
 }
 
+PairKernelData Simulation::kernel_data() {
+  PairKernelData d;
+  d.ci = pairs_.i.data();
+  d.cj = pairs_.j.data();
+  d.fs = pairs_.fs.data();
+  d.moment = pairs_.moment.data();
+  d.fn = pairs_.fn.data();
+  d.rbar = pairs_.rbar.data();
+  d.inv_rbar2 = pairs_.inv_rbar2.data();
+  d.x = p_.x.data();
+  d.y = p_.y.data();
+  d.vx = p_.vx.data();
+  d.vy = p_.vy.data();
+  d.w = p_.w.data();
+  d.r = p_.r.data();
+  d.inv_m = p_.inv_m.data();
+  d.c = bb_;
+  d.dt = dt_;
+  return d;
+}
+
 void Simulation::pair_band(const PairKernelData& base, std::size_t band,
                            std::array<double, 3>& energy) {
   const std::size_t n = p_.size();
@@ -213,25 +238,9 @@ void Simulation::compute_pair_forces() {
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
   const std::int64_t nb = num_blocks(n);
   const bool dash = dashpots_;
-  PairKernelData base;  // the arrays of this step; pair_band picks the accumulators
-  base.ci = pairs_.i.data();
-  base.cj = pairs_.j.data();
-  base.fs = pairs_.fs.data();
-  base.moment = pairs_.moment.data();
-  base.fn = pairs_.fn.data();
-  base.rbar = pairs_.rbar.data();
-  base.inv_rbar2 = pairs_.inv_rbar2.data();
-  base.x = p_.x.data();
-  base.y = p_.y.data();
-  base.vx = p_.vx.data();
-  base.vy = p_.vy.data();
-  base.w = p_.w.data();
-  base.r = p_.r.data();
-  base.inv_m = p_.inv_m.data();
+  PairKernelData base = kernel_data();  // pair_band picks the accumulators
   if (records_stale_) pack_records();
   base.rec = rec_.data();
-  base.c = bb_;
-  base.dt = dt_;
 #pragma omp parallel if (nbands > 1)
   {
     // The accumulators are zero here: they start so and the integration clears them.
@@ -267,19 +276,103 @@ void Simulation::compute_pair_forces() {
   }
 }
 
+void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) {
+  const ContactConstants& c = bw_;
+  const double dt = dt_;
+  const bool dash = c.dashpots;
+  double e_slip = 0.0, e_roll = 0.0, e_dash = 0.0;
+  for (std::size_t k = k_lo; k < k_hi; ++k) {
+    const std::int32_t q = wcon_.p[k];
+    const Wall& wl = walls_[wcon_.w[k]];
+    const Vec2 xq{p_.x[q], p_.y[q]};
+    const Vec2 cp = closest_point_on_segment(wl.a, wl.b, xq);
+    const Vec2 d = xq - cp;
+    const double d2 = norm2(d);
+    const double rq = p_.r[q];
+    if (d2 > rq * rq || d2 == 0.0) {
+      const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
+      e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
+      e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
+      wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
+      wall_f_[k] = {0.0, 0.0};
+      wall_touch_[k] = 0;
+      continue;
+    }
+    const double dist = std::sqrt(d2);
+    const Vec2 nrm = (1.0 / dist) * d;
+    ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
+    const double m_eff = 1.0 / p_.inv_m[q];
+    const ContactResult res = evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0,
+                                               p_.w[q], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
+    wcon_.fs[k] = h.shear_force;
+    wcon_.moment[k] = h.moment;
+    wcon_.fn[k] = res.normal_force;
+    double* __restrict aq = acc_even_.data() + 4 * static_cast<std::size_t>(q);
+    aq[0] += res.force_on_j.x;
+    aq[1] += res.force_on_j.y;
+    aq[2] += res.torque_j;
+    e_slip += res.slip_energy;
+    e_roll += res.rolling_energy;
+    if (dash) {
+      dash_fx_[q] += res.dashpot_on_j.x;
+      dash_fy_[q] += res.dashpot_on_j.y;
+      dash_t_[q] -= rq * res.dashpot_torque;
+      // The wall side of the dashpot moves with the wall.
+      e_dash += dot(res.dashpot_on_j, wl.velocity) * dt;
+    }
+    wall_f_[k] = res.force_on_j;
+    wall_touch_[k] = res.normal_force > 0.0 ? 1 : 0;
+  }
+  s.wall_slip += e_slip;
+  s.wall_roll += e_roll;
+  s.wall_dash += e_dash;
+}
+
+void Simulation::sum_wall_resultants() {
+  // Per block of particles, contacts in order from zero, then the blocks in order (a block
+  // without contacts adds zero, which changes no sum): the same bits for any thread count and
+  // for both ways of stepping.
+  const std::size_t nw = walls_.size();
+  std::vector<WallPartial> part(nw);
+  for (auto& wl : walls_) {
+    wl.force = {0.0, 0.0};
+    wl.contacts = 0;
+    wl.stiffness = 0.0;
+  }
+  const auto flush = [&] {
+    for (std::size_t w = 0; w < nw; ++w) {
+      walls_[w].force = walls_[w].force + part[w].force;
+      walls_[w].contacts += part[w].contacts;
+      walls_[w].stiffness += part[w].stiffness;
+      part[w] = WallPartial{};
+    }
+  };
+  std::int64_t block = -1;
+  for (std::size_t k = 0; k < wcon_.size(); ++k) {
+    const std::int64_t bk = wcon_.p[k] / kBlock;
+    if (bk != block) {
+      if (block >= 0) flush();
+      block = bk;
+    }
+    WallPartial& wp = part[wcon_.w[k]];
+    wp.force = wp.force - wall_f_[k];
+    if (wall_touch_[k]) {
+      ++wp.contacts;
+      wp.stiffness += bw_.kn;
+    }
+  }
+  if (block >= 0) flush();
+}
+
 void Simulation::compute_wall_forces() {
   // The contacts are sorted by particle; each block of particles takes its contacts, on the
-  // thread that owns these particles in the pair and integration passes. Wall totals and
-  // dissipation are summed per block and the blocks added in order: the same bits for any
-  // thread count.
-  const ContactConstants c = bw_;
-  const double dt = dt_;
+  // thread that owns these particles in the pair and integration passes. Dissipation is summed
+  // per block and the blocks added in order: the same bits for any thread count.
   const std::size_t n = p_.size();
-  const std::size_t nw = walls_.size();
   const std::int64_t nb = num_blocks(n);
-  wall_scratch_.assign(static_cast<std::size_t>(nb) * nw, WallPartial{});
-  block_scratch_.assign(nb, {0.0, 0.0, 0.0});
-  const bool dash = c.dashpots;
+  wall_f_.resize(wcon_.size());
+  wall_touch_.resize(wcon_.size());
+  std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1 && wcon_.size() > 0)
   for (std::int64_t b = 0; b < nb; ++b) {
     const auto p_lo = static_cast<std::int32_t>(b * kBlock);
@@ -288,71 +381,13 @@ void Simulation::compute_wall_forces() {
         std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_lo) - wcon_.p.begin());
     const auto k_hi = static_cast<std::size_t>(
         std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
-    WallPartial* part = wall_scratch_.data() + static_cast<std::size_t>(b) * nw;
-    double e_slip = 0.0, e_roll = 0.0, e_dash = 0.0;
-    for (std::size_t k = k_lo; k < k_hi; ++k) {
-      const std::int32_t q = wcon_.p[k];
-      const Wall& wl = walls_[wcon_.w[k]];
-      WallPartial& wp = part[wcon_.w[k]];
-      const Vec2 xq{p_.x[q], p_.y[q]};
-      const Vec2 cp = closest_point_on_segment(wl.a, wl.b, xq);
-      const Vec2 d = xq - cp;
-      const double d2 = norm2(d);
-      const double rq = p_.r[q];
-      if (d2 > rq * rq || d2 == 0.0) {
-        const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
-        e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
-        e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
-        wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
-        continue;
-      }
-      const double dist = std::sqrt(d2);
-      const Vec2 nrm = (1.0 / dist) * d;
-      ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
-      const double m_eff = 1.0 / p_.inv_m[q];
-      const ContactResult res =
-          evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0, p_.w[q], 0.0, rq,
-                           rq, 1.0 / (rq * rq), m_eff, dt, h);
-      wcon_.fs[k] = h.shear_force;
-      wcon_.moment[k] = h.moment;
-      wcon_.fn[k] = res.normal_force;
-      double* __restrict aq = acc_even_.data() + 4 * static_cast<std::size_t>(q);
-      aq[0] += res.force_on_j.x;
-      aq[1] += res.force_on_j.y;
-      aq[2] += res.torque_j;
-      e_slip += res.slip_energy;
-      e_roll += res.rolling_energy;
-      if (dash) {
-        dash_fx_[q] += res.dashpot_on_j.x;
-        dash_fy_[q] += res.dashpot_on_j.y;
-        dash_t_[q] -= rq * res.dashpot_torque;
-        // The wall side of the dashpot moves with the wall.
-        e_dash += dot(res.dashpot_on_j, wl.velocity) * dt;
-      }
-      wp.force = wp.force - res.force_on_j;
-      if (res.normal_force > 0.0) {
-        ++wp.contacts;
-        wp.stiffness += c.kn;
-      }
-    }
-    block_scratch_[b] = {e_slip, e_roll, e_dash};
+    wall_contacts(k_lo, k_hi, sums[b]);
   }
-  for (std::size_t w = 0; w < nw; ++w) {
-    Wall& wl = walls_[w];
-    wl.force = {0.0, 0.0};
-    wl.contacts = 0;
-    wl.stiffness = 0.0;
-    for (std::int64_t b = 0; b < nb; ++b) {
-      const WallPartial& wp = wall_scratch_[static_cast<std::size_t>(b) * nw + w];
-      wl.force = wl.force + wp.force;
-      wl.contacts += wp.contacts;
-      wl.stiffness += wp.stiffness;
-    }
-  }
-  for (const auto& e : block_scratch_) {
-    acc_.friction += e[0];
-    acc_.rolling += e[1];
-    acc_.dashpot += e[2];
+  sum_wall_resultants();
+  for (const auto& e : sums) {
+    acc_.friction += e.wall_slip;
+    acc_.rolling += e.wall_roll;
+    acc_.dashpot += e.wall_dash;
   }
 }
 
@@ -380,10 +415,7 @@ double lane_sum(const double* __restrict v, std::int64_t lo, std::int64_t hi) {
 
 }  // namespace
 
-void Simulation::integrate() {
-  const std::size_t n = p_.size();
-  const std::int64_t nb = num_blocks(n);
-  block_scratch_.assign(nb, {0.0, 0.0, 0.0});
+void Simulation::integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s) {
   const double dt = dt_;
   const double alpha = params_.local_damping;
   const Vec2 g = params_.gravity;
@@ -400,71 +432,78 @@ void Simulation::integrate() {
   double* __restrict tq = p_.t.data();
   double* __restrict ae = acc_even_.data();
   double* __restrict ao = acc_odd_.data();
-  double* __restrict rc = rec_.data();  // sized by compute_pair_forces (pack_records)
+  double* __restrict rc = rec_.data();
   const double* __restrict r = p_.r.data();
   const double* __restrict inv_m = p_.inv_m.data();
   const double* __restrict inv_i = p_.inv_i.data();
   const double* __restrict xr = x_ref_.data();
   const double* __restrict yr = y_ref_.data();
+  // Per-particle energy increments of this range, summed below: on the stack, so they stay in
+  // the L1 cache.
+  alignas(64) double damp_block[kBlock], grav_block[kBlock];
+  double* __restrict e_damp = damp_block;
+  double* __restrict e_grav = grav_block;
+  double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
+#pragma omp simd reduction(max : d2max)
+  for (std::int64_t q = lo; q < hi; ++q) {
+    // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
+    const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
+    const double gx = mg * g.x, gy = mg * g.y;
+    // Contact forces: the even set (pair and wall contacts) plus the odd set, both cleared
+    // for the next step.
+    const double fxq = (ae[4 * q] + ao[4 * q]) + gx;
+    const double fyq = (ae[4 * q + 1] + ao[4 * q + 1]) + gy;
+    const double tqq = ae[4 * q + 2] + ao[4 * q + 2];
+    for (int c = 0; c < 4; ++c) ae[4 * q + c] = ao[4 * q + c] = 0.0;
+    fx[q] = fxq;
+    fy[q] = fyq;
+    tq[q] = tqq;
+    const double vx0 = vx[q], vy0 = vy[q], w0 = w[q];
+    const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
+    const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
+    const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
+    const double vx1 = vx0 + (fxq + dfx) * inv_m[q] * dt;
+    const double vy1 = vy0 + (fyq + dfy) * inv_m[q] * dt;
+    const double w1 = w0 + (tqq + dtq) * inv_i[q] * dt;
+    vx[q] = vx1;
+    vy[q] = vy1;
+    w[q] = w1;
+    const double x1 = x[q] + vx1 * dt, y1 = y[q] + vy1 * dt;
+    x[q] = x1;
+    y[q] = y1;
+    th[q] += w1 * dt;
+    // Work of the damping and gravity forces over the step with the mean velocity, which
+    // makes the kinetic-energy balance of the centred scheme exact.
+    e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
+    e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
+    const double ddx = x1 - xr[q], ddy = y1 - yr[q];
+    const double dd = ddx * ddx + ddy * ddy;
+    d2max = d2max > dd ? d2max : dd;
+  }
+  // The contact loop's copy of these particles, while they are in the cache.
+  pack_particle_records(rc, x, y, r, vx, vy, w, lo, hi);
+  s.damp += lane_sum(e_damp, 0, hi - lo);
+  if (gravity) s.grav += lane_sum(e_grav, 0, hi - lo);
+  s.d2max = std::max(s.d2max, d2max);
+}
+
+void Simulation::integrate() {
+  const std::size_t n = p_.size();
+  const std::int64_t nb = num_blocks(n);
+  const double dt = dt_;
   if (dashpots_) {  // keep the old velocities for the dashpot work (collision tests only)
     vx_old_ = p_.vx;
     vy_old_ = p_.vy;
     w_old_ = p_.w;
   }
+  std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1)
-  for (std::int64_t b = 0; b < nb; ++b) {
-    const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-    // Per-particle energy increments of this block, summed below: on the stack, so they stay
-    // in the L1 cache.
-    alignas(64) double damp_block[kBlock], grav_block[kBlock];
-    double* __restrict e_damp = damp_block;
-    double* __restrict e_grav = grav_block;
-    double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
-#pragma omp simd reduction(max : d2max)
-    for (std::int64_t q = lo; q < hi; ++q) {
-      // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
-      const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
-      const double gx = mg * g.x, gy = mg * g.y;
-      // Contact forces: the even set (pair and wall contacts) plus the odd set, both cleared
-      // for the next step.
-      const double fxq = (ae[4 * q] + ao[4 * q]) + gx;
-      const double fyq = (ae[4 * q + 1] + ao[4 * q + 1]) + gy;
-      const double tqq = ae[4 * q + 2] + ao[4 * q + 2];
-      for (int c = 0; c < 4; ++c) ae[4 * q + c] = ao[4 * q + c] = 0.0;
-      fx[q] = fxq;
-      fy[q] = fyq;
-      tq[q] = tqq;
-      const double vx0 = vx[q], vy0 = vy[q], w0 = w[q];
-      const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
-      const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
-      const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
-      const double vx1 = vx0 + (fxq + dfx) * inv_m[q] * dt;
-      const double vy1 = vy0 + (fyq + dfy) * inv_m[q] * dt;
-      const double w1 = w0 + (tqq + dtq) * inv_i[q] * dt;
-      vx[q] = vx1;
-      vy[q] = vy1;
-      w[q] = w1;
-      const double x1 = x[q] + vx1 * dt, y1 = y[q] + vy1 * dt;
-      x[q] = x1;
-      y[q] = y1;
-      th[q] += w1 * dt;
-      // Work of the damping and gravity forces over the step with the mean velocity, which
-      // makes the kinetic-energy balance of the centred scheme exact.
-      e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-      e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
-      const double ddx = x1 - xr[q], ddy = y1 - yr[q];
-      const double dd = ddx * ddx + ddy * ddy;
-      d2max = d2max > dd ? d2max : dd;
-    }
-    // The contact loop's copy of this block, while it is in the cache.
-    pack_particle_records(rc, x, y, r, vx, vy, w, lo, hi);
-    block_scratch_[b] = {lane_sum(e_damp, 0, hi - lo), gravity ? lane_sum(e_grav, 0, hi - lo) : 0.0,
-                         d2max};
-  }
-  for (const auto& e : block_scratch_) {
-    acc_.local_damping += e[0];
-    acc_.gravity_work += e[1];
-    max_disp2_ = std::max(max_disp2_, e[2]);
+  for (std::int64_t b = 0; b < nb; ++b)
+    integrate_range(b * kBlock, std::min<std::int64_t>((b + 1) * kBlock, n), sums[b]);
+  for (const auto& e : sums) {
+    acc_.local_damping += e.damp;
+    acc_.gravity_work += e.grav;
+    max_disp2_ = std::max(max_disp2_, e.d2max);
   }
   if (dashpots_) {
     // Dashpot forces do work -F_d . v_mean dt on each particle (v_mean: the mean of the
@@ -479,6 +518,75 @@ void Simulation::integrate() {
   }
 }
 
+void Simulation::finish_band(std::size_t band, BandSums& s) {
+  const std::size_t n = p_.size();
+  const auto p_lo = static_cast<std::int64_t>(band * band_);
+  const auto p_hi = static_cast<std::int64_t>(std::min(n, (band + 1) * band_));
+  const auto k_lo = static_cast<std::size_t>(
+      std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_lo) - wcon_.p.begin());
+  const auto k_hi = static_cast<std::size_t>(
+      std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
+  wall_contacts(k_lo, k_hi, s);
+  for (std::int64_t lo = p_lo; lo < p_hi; lo += kBlock)
+    integrate_range(lo, std::min(lo + kBlock, p_hi), s);
+}
+
+void Simulation::fused_forces_and_motion() {
+  const std::size_t n = p_.size();
+  dashpots_ = false;
+  for (auto* v : {&acc_even_, &acc_odd_})
+    if (v->size() != 4 * n) v->assign(4 * n, 0.0);
+  if (records_stale_) pack_records();
+  wall_f_.resize(wcon_.size());
+  wall_touch_.resize(wcon_.size());
+  const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
+  band_sums_.assign(static_cast<std::size_t>(nbands), BandSums{});
+  PairKernelData base = kernel_data();  // pair_band picks the accumulators
+  base.rec = rec_.data();
+  // At most one thread per band, so that every thread has a run.
+  const int threads = static_cast<int>(std::min<std::int64_t>(omp_get_max_threads(), nbands));
+  constexpr std::size_t kLine = 8;  // int64 per cache line: one flag per line
+  if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
+    run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
+  const std::int64_t pass = ++pass_;
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  {
+    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    const std::int64_t b0 = nbands * t / nt, b1 = nbands * (t + 1) / nt;
+    for (std::int64_t b = b0; b < b1; ++b) {
+      BandSums& s = band_sums_[static_cast<std::size_t>(b)];
+      pair_band(base, static_cast<std::size_t>(b), s.pair);
+      // The next run's first band is complete once this run's last band is evaluated.
+      if (b + 1 == b1 && t + 1 < nt)
+        std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
+      // Band b's particles take contributions from bands b - 1 and b only, and no later band
+      // reads them: finish it now, unless band b - 1 belongs to the previous run.
+      if (b > b0 || t == 0) finish_band(static_cast<std::size_t>(b), s);
+    }
+    if (t > 0) {
+      std::atomic_ref<std::int64_t> prev(run_done_[kLine * (t - 1)]);
+      for (int spin = 0; prev.load(std::memory_order_acquire) < pass; ++spin) {
+        if (spin > 4096) std::this_thread::yield();
+      }
+      finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
+    }
+  }
+  for (const auto& e : band_sums_) {
+    acc_.friction += e.pair[0];
+    acc_.rolling += e.pair[1];
+  }
+  for (const auto& e : band_sums_) {
+    acc_.friction += e.wall_slip;
+    acc_.rolling += e.wall_roll;
+  }
+  sum_wall_resultants();
+  for (const auto& e : band_sums_) {
+    acc_.local_damping += e.damp;
+    acc_.gravity_work += e.grav;
+    max_disp2_ = std::max(max_disp2_, e.d2max);
+  }
+}
+
 void Simulation::step() {
   if (!(dt_ > 0.0)) throw std::logic_error("time step not set");
   using Clock = std::chrono::steady_clock;
@@ -489,12 +597,20 @@ void Simulation::step() {
   else if (needs_wall_rebuild())
     rebuild_wall_list();
   if (timers_on_) t1 = Clock::now();
-  compute_pair_forces();
-  if (timers_on_) t2 = Clock::now();
-  compute_wall_forces();
-  for (auto& ctl : controllers_) ctl(*this);
-  if (timers_on_) t3 = Clock::now();
-  integrate();
+  const bool fused = params_.fused_step && !bb_.dashpots && !bw_.dashpots;
+  if (fused) {
+    fused_forces_and_motion();
+    if (timers_on_) t2 = Clock::now();
+    for (auto& ctl : controllers_) ctl(*this);
+    if (timers_on_) t3 = Clock::now();
+  } else {
+    compute_pair_forces();
+    if (timers_on_) t2 = Clock::now();
+    compute_wall_forces();
+    for (auto& ctl : controllers_) ctl(*this);
+    if (timers_on_) t3 = Clock::now();
+    integrate();
+  }
   for (auto& wl : walls_) {
     acc_.wall_work -= dot(wl.force, wl.velocity) * dt_;
     wl.a = wl.a + dt_ * wl.velocity;
@@ -505,9 +621,9 @@ void Simulation::step() {
   if (timers_on_) {
     const auto t4 = Clock::now();
     timers_[0] += std::chrono::duration<double>(t1 - t0).count();
-    timers_[1] += std::chrono::duration<double>(t2 - t1).count();
+    timers_[fused ? 4 : 1] += std::chrono::duration<double>(t2 - t1).count();
     timers_[2] += std::chrono::duration<double>(t3 - t2).count();
-    timers_[3] += std::chrono::duration<double>(t4 - t3).count();
+    timers_[fused ? 2 : 3] += std::chrono::duration<double>(t4 - t3).count();
   }
 }
 

@@ -5,23 +5,20 @@
 //   1. the ball-ball list is rebuilt if some particle moved by more than half the skin since the
 //      last build; the ball-wall list (wider skin) if a particle and a wall together moved by
 //      more than its skin;
-//   2. ball-ball contacts are evaluated band by band and their forces added to both particles'
-//      accumulators (one set for the even bands, one for the odd);
-//   3. ball-wall contacts likewise, per block of particles, into the even set; the wall resultants
-//      are summed and the controllers (servo) set the wall velocities from them;
-//   4. per particle, in parallel: the two accumulator sets added (and cleared), gravity, local
-//      damping and the centred (leapfrog) update of PFC;
-//   5. walls translate.
-//
-// Race-free and deterministic by construction. Particles are kept in a spatial order and cut into
-// bands of B consecutive indices, B chosen at each rebuild (from the data, never from the thread
-// count) so that every contact joins a particle of band b (its i) to one of band b or b + 1.
-// Contacts are handed out by the band of their i; even bands write one set of accumulators, odd
-// bands the other, so no two bands running at once touch the same sum, and every particle
-// receives its contributions in an order fixed by the bands alone (contacts in list order within
-// a band, the two sets added in a fixed order): no atomics, and 1, 2 or 4 threads give the same
-// bits. Reductions (energies, displacements) are summed per band or fixed block and then over
-// blocks in order.
+//   2. band by band (see below): the band's ball-ball contacts are evaluated and their forces
+//      added to both particles' accumulators (one set for the even bands, one for the odd); as
+//      soon as no contact left to evaluate touches a band's particles (its own contacts and the
+//      previous band's are done), that band is finished: its ball-wall contacts add into the
+//      even set, then per particle the two sets are added (and cleared), gravity, local damping
+//      and the centred (leapfrog) update of PFC, all while the band is in the cache;
+//   3. the wall resultants are summed and the controllers (servo) set the wall velocities from
+//      them;
+//   4. walls translate.
+// Each thread sweeps a contiguous run of bands; the first band of a run is finished once the
+// previous run's last band has been evaluated (one flag per thread, no barrier inside the step).
+// With dashpots (or `fused_step` off) step 2 is done as three passes over all particles instead
+// (contacts, walls, integration): the same trajectory bit for bit, the energy sums grouped
+// differently.
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -44,6 +41,9 @@ struct EngineParams {
   Vec2 gravity{0.0, 0.0};      ///< g [m/s^2]
   double mass_scale = 1.0;     ///< inertial mass multiplier (1: none; explicit, recorded option)
   double skin_fraction = 0.1;  ///< Verlet skin as a fraction of the smallest radius [-]
+  /// Evaluate the contacts and integrate band by band in one pass (false: three passes over all
+  /// particles, the reference the fused pass is tested against; dashpots always use those).
+  bool fused_step = true;
 };
 
 /// Cumulative energy terms [J per m thickness]. `kinetic` and `strain` are states; the others are
@@ -78,7 +78,8 @@ class Simulation {
   // --- running ---------------------------------------------------------------------------------
   void step();
   void run(std::int64_t steps);
-  /// Called every step after the forces are known and before the walls move (servo control).
+  /// Called every step after the wall resultants are known (the particles have moved by then)
+  /// and before the walls move (servo control).
   void add_controller(Controller c) { controllers_.push_back(std::move(c)); }
   void clear_controllers() { controllers_.clear(); }
 
@@ -103,9 +104,10 @@ class Simulation {
   /// Particle band size B of the current neighbour list (see above).
   std::size_t band_size() const { return band_; }
   /// Wall-clock seconds spent per phase since construction (when enabled): rebuild, pairs,
-  /// walls (and controllers), integration.
+  /// walls (and controllers), integration, and the fused pass (pairs, walls and integration of
+  /// the fused step, which leaves the second and fourth at zero).
   void enable_timers(bool on) { timers_on_ = on; }
-  const std::array<double, 4>& timers() const { return timers_; }
+  const std::array<double, 5>& timers() const { return timers_; }
 
   /// Call after changing radii, adding particles or changing the density: recomputes masses and
   /// rebuilds the neighbour lists before the next step.
@@ -161,9 +163,29 @@ class Simulation {
   bool needs_wall_rebuild() const;
   void rebuild_wall_list();
   void compute_pair_forces();
+  /// The contact list's and the particles' arrays for the contact loop (no accumulators).
+  PairKernelData kernel_data();
   void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy);
   void compute_wall_forces();
   void integrate();
+  /// Sums of one band or block: dissipation, gravity work, largest squared displacement.
+  struct alignas(64) BandSums {
+    std::array<double, 3> pair{};  ///< pair_band's (slip, rolling, 0)
+    double wall_slip = 0.0, wall_roll = 0.0, wall_dash = 0.0;
+    double damp = 0.0, grav = 0.0, d2max = 0.0;
+  };
+  /// Steps 2 of the fused step (see the top of this file).
+  void fused_forces_and_motion();
+  void finish_band(std::size_t band, BandSums& s);
+  /// Wall contacts [k_lo, k_hi): forces into the even accumulators and wall_f_; adds the
+  /// dissipation to s.
+  void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s);
+  /// The wall resultants from wall_f_: summed per block of kBlock particles in contact order,
+  /// the blocks added in order.
+  void sum_wall_resultants();
+  /// Gravity, damping and the update of particles [lo, hi) (hi - lo <= kBlock), their forces
+  /// taken from (and cleared in) the accumulators, their records rewritten; adds to s.
+  void integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s);
 
   EngineParams params_;
   ContactConstants bb_, bw_;
@@ -193,8 +215,14 @@ class Simulation {
     int contacts = 0;
     double stiffness = 0.0;
   };
-  std::vector<WallPartial> wall_scratch_;  ///< per particle block and wall (compute_wall_forces)
-  bool dashpots_ = false;                  ///< viscous dashpots active this step
+  /// Force of each wall contact on its particle this step, and whether it touched.
+  std::vector<Vec2> wall_f_;
+  std::vector<unsigned char> wall_touch_;
+  std::vector<BandSums> band_sums_;
+  /// Per thread (one cache line each): the last fused pass whose last band it has evaluated.
+  std::vector<std::int64_t> run_done_;
+  std::int64_t pass_ = 0;                           ///< fused passes so far
+  bool dashpots_ = false;                           ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
   /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
   /// particle (see compute_pair_forces).
@@ -208,7 +236,7 @@ class Simulation {
   std::vector<double> odd_dash_fx_, odd_dash_fy_, odd_dash_t_;
   std::vector<double> vx_old_, vy_old_, w_old_;  ///< velocities before the update (dashpots)
   bool timers_on_ = false;
-  std::array<double, 4> timers_{};
+  std::array<double, 5> timers_{};
 };
 
 }  // namespace gs

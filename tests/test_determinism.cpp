@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <utility>
 
@@ -42,10 +44,18 @@ const Packed& packed() {
   return k;
 }
 
-std::uint64_t sheared_hash(int threads, std::int64_t steps) {
+struct Sheared {
+  std::uint64_t hash = 0;
+  double platen_force = 0.0;  // [N/m]
+  EnergyBudget energy;
+};
+
+Sheared shear(int threads, std::int64_t steps, bool fused = true) {
   omp_set_num_threads(threads);
   const Packed& k = packed();
-  Simulation sim(k.engine, k.p, make_shear_box(k.box));
+  EngineParams engine = k.engine;
+  engine.fused_step = fused;
+  Simulation sim(engine, k.p, make_shear_box(k.box));
   sim.set_time_step(0.3 * sim.critical_time_step());
   PlatenServo servo;
   servo.target_force = 150e3 * k.box.length;
@@ -56,7 +66,11 @@ std::uint64_t sheared_hash(int threads, std::int64_t steps) {
   EXPECT_GT(sim.neighbor_builds(), 2) << "the test should cross several neighbour rebuilds";
   EXPECT_GT(sim.pair_contacts().touching(), k.p.size()) << "a dense packing";
   EXPECT_GE(k.p.size() / sim.band_size(), 6u) << "several bands per parallel phase";
-  return sim.state_hash();
+  return {sim.state_hash(), sim.walls()[kTopPlaten].force.y, sim.energy()};
+}
+
+std::uint64_t sheared_hash(int threads, std::int64_t steps) {
+  return shear(threads, steps).hash;
 }
 
 TEST(Determinism, SameBitsForOneTwoAndFourThreads) {
@@ -64,7 +78,32 @@ TEST(Determinism, SameBitsForOneTwoAndFourThreads) {
   const std::int64_t steps = 4000;
   const std::uint64_t h1 = sheared_hash(1, steps);
   EXPECT_EQ(sheared_hash(2, steps), h1);
+  EXPECT_EQ(sheared_hash(3, steps), h1);  // runs of unequal length
   EXPECT_EQ(sheared_hash(4, steps), h1);
+}
+
+// The fused band pass (contacts, walls and integration band by band) against the three passes
+// over all particles: the same operations on every particle in the same order, so the same
+// trajectory and wall forces bit for bit; only the energy sums are grouped differently (by band
+// instead of by block of 1,024 particles), so they agree to rounding (1e-12 relative).
+TEST(Determinism, FusedBandPassGivesTheBitsOfThreePasses) {
+  const std::int64_t steps = 3000;
+  const Sheared three = shear(1, steps, false);
+  for (const int threads : {1, 2}) {
+    const Sheared fused = shear(threads, steps, true);
+    EXPECT_EQ(fused.hash, three.hash) << threads << " threads";
+    EXPECT_EQ(fused.platen_force, three.platen_force) << threads << " threads";
+    const auto near = [](double a, double b) {
+      return std::fabs(a - b) <= 1e-12 * std::max(std::fabs(a), std::fabs(b));
+    };
+    EXPECT_TRUE(near(fused.energy.friction, three.energy.friction))
+        << fused.energy.friction << " vs " << three.energy.friction;
+    EXPECT_TRUE(near(fused.energy.rolling, three.energy.rolling));
+    EXPECT_TRUE(near(fused.energy.local_damping, three.energy.local_damping));
+    EXPECT_TRUE(near(fused.energy.wall_work, three.energy.wall_work));
+    EXPECT_GT(fused.energy.friction, 0.0);
+    EXPECT_GT(fused.energy.local_damping, 0.0);
+  }
 }
 
 TEST(Determinism, SameBitsForTwoRunsInARow) {

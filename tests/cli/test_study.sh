@@ -56,13 +56,14 @@ t_script=$(now_ms)
 
 # --- the study -----------------------------------------------------------------------------------
 # As studies/quick.json, but the coarse sand only, in an 8 x 4 mm box (about 145 disks), sheared
-# 0.3 mm at 0.05 m/s (31 time-series rows); a wall-clock checkpoint every 0.05 s, so that
-# checkpoints are written in the middle of consolidation and shear.
+# 0.6 mm at 0.05 m/s (61 time-series rows); a wall-clock checkpoint every 0.05 s, so that
+# checkpoints are written in the middle of consolidation and shear. Each stage takes a few hundred
+# milliseconds on this engine: long enough for the kills below (10 ms polls) to land in it.
 base='"base": {
     "box": {"length": 0.008, "height": 0.004, "extension_length": 0.001},
     "normal_stress": 150000,
-    "shear": {"speed": 0.05, "displacement": 0.0003},
-    "preparation": {"steps_per_increment": 1500, "max_equilibrium_steps": 20000},
+    "shear": {"speed": 0.05, "displacement": 0.0006},
+    "preparation": {"steps_per_increment": 3000, "max_equilibrium_steps": 20000},
     "consolidation": {"min_steps": 4000, "max_steps": 100000},
     "output": {"interval": 1e-5, "circle_rows": 2, "circle_cols": 4, "map_nx": 40, "map_ny": 20,
                "shear_band_half_width": 0.0006}
@@ -245,7 +246,9 @@ else
 fi
 rows3=0
 [[ -e $r2/timeseries.csv ]] && rows3=$(($(wc -l < "$r2/timeseries.csv") - 1))
-target4=$((rows3 + 10 < 28 ? rows3 + 10 : 28))
+# A few rows on, not many: session 4 must still be in shear when the watcher (10 ms polls) sees
+# them, and a fast engine writes several rows between two polls.
+target4=$((rows3 + 4 < 58 ? rows3 + 4 : 58))
 if kill_session 4 1 shear rows_over "$r2/timeseries.csv" "$target4"; then
   pass "kill 4 landed in shear"
 else
