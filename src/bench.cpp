@@ -185,11 +185,14 @@ int run_bench(const BenchOptions& opt) {
                "phases [ns/particle-step]: neighbour {:.2f}, ball-ball {:.2f}, walls+servo {:.2f}, "
                "integrate {:.2f}\n",
                tm[0] * per, tm[1] * per, tm[2] * per, tm[3] * per);
-  else
+  else {
+    std::string busy;
+    for (const double b : sim.thread_busy()) busy += fmt::format(" {:.2f}", b * per);
     fmt::print(stderr,
                "phases [ns/particle-step]: neighbour {:.2f}, band pass (ball-ball, walls, "
-               "integration) {:.2f}, wall sums+servo {:.2f}\n",
-               tm[0] * per, tm[4] * per, tm[2] * per);
+               "integration) {:.2f} (threads busy:{}), wall sums+servo {:.2f}\n",
+               tm[0] * per, tm[4] * per, busy, tm[2] * per);
+  }
   if (!opt.no_append && !opt.phased) {
     const std::string csv = opt.csv_path.empty()
                                 ? std::string(GRANSHEAR_SOURCE_DIR) + "/results/bench/bench.csv"

@@ -549,27 +549,39 @@ void Simulation::fused_forces_and_motion() {
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
   const std::int64_t pass = ++pass_;
+  const bool timed = timers_on_;
+  if (timed && busy_.size() < kLine * static_cast<std::size_t>(threads))
+    busy_.resize(kLine * static_cast<std::size_t>(threads), 0.0);
 #pragma omp parallel num_threads(threads) if (threads > 1)
   {
+    using Clock = std::chrono::steady_clock;
+    const Clock::time_point start = timed ? Clock::now() : Clock::time_point{};
+    double waited = 0.0;
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     const std::int64_t b0 = nbands * t / nt, b1 = nbands * (t + 1) / nt;
-    for (std::int64_t b = b0; b < b1; ++b) {
+    // The run is swept downwards: pair(b) completes band b + 1 (its contacts and band b's are
+    // then evaluated), which is finished at once. The run's top band is evaluated first, which
+    // is what the next run waits for to finish its bottom band, at its end.
+    for (std::int64_t b = b1 - 1; b >= b0; --b) {
       BandSums& s = band_sums_[static_cast<std::size_t>(b)];
       pair_band(base, static_cast<std::size_t>(b), s.pair);
-      // The next run's first band is complete once this run's last band is evaluated.
-      if (b + 1 == b1 && t + 1 < nt)
+      if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
         std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
-      // Band b's particles take contributions from bands b - 1 and b only, and no later band
-      // reads them: finish it now, unless band b - 1 belongs to the previous run.
-      if (b > b0 || t == 0) finish_band(static_cast<std::size_t>(b), s);
+      if (b + 1 < b1)
+        finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)]);
     }
+    // The bottom band also takes contributions from the top band of the run below.
     if (t > 0) {
+      const Clock::time_point w0 = timed ? Clock::now() : Clock::time_point{};
       std::atomic_ref<std::int64_t> prev(run_done_[kLine * (t - 1)]);
       for (int spin = 0; prev.load(std::memory_order_acquire) < pass; ++spin) {
         if (spin > 4096) std::this_thread::yield();
       }
-      finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
+      if (timed) waited = std::chrono::duration<double>(Clock::now() - w0).count();
     }
+    finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
+    if (timed)
+      busy_[kLine * t] += std::chrono::duration<double>(Clock::now() - start).count() - waited;
   }
   for (const auto& e : band_sums_) {
     acc_.friction += e.pair[0];
@@ -585,6 +597,12 @@ void Simulation::fused_forces_and_motion() {
     acc_.gravity_work += e.grav;
     max_disp2_ = std::max(max_disp2_, e.d2max);
   }
+}
+
+std::vector<double> Simulation::thread_busy() const {
+  std::vector<double> out;
+  for (std::size_t k = 0; k < busy_.size(); k += 8) out.push_back(busy_[k]);
+  return out;
 }
 
 void Simulation::step() {

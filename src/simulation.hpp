@@ -8,14 +8,15 @@
 //   2. band by band (see below): the band's ball-ball contacts are evaluated and their forces
 //      added to both particles' accumulators (one set for the even bands, one for the odd); as
 //      soon as no contact left to evaluate touches a band's particles (its own contacts and the
-//      previous band's are done), that band is finished: its ball-wall contacts add into the
+//      band below's are done), that band is finished: its ball-wall contacts add into the
 //      even set, then per particle the two sets are added (and cleared), gravity, local damping
 //      and the centred (leapfrog) update of PFC, all while the band is in the cache;
 //   3. the wall resultants are summed and the controllers (servo) set the wall velocities from
 //      them;
 //   4. walls translate.
-// Each thread sweeps a contiguous run of bands; the first band of a run is finished once the
-// previous run's last band has been evaluated (one flag per thread, no barrier inside the step).
+// Each thread sweeps a contiguous run of bands downwards (evaluating band b completes band b + 1);
+// it evaluates its top band first, and finishes its bottom band last, once the run below has
+// evaluated its own top band (one flag per thread, no barrier inside the step).
 // With dashpots (or `fused_step` off) step 2 is done as three passes over all particles instead
 // (contacts, walls, integration): the same trajectory bit for bit, the energy sums grouped
 // differently.
@@ -108,6 +109,9 @@ class Simulation {
   /// the fused step, which leaves the second and fourth at zero).
   void enable_timers(bool on) { timers_on_ = on; }
   const std::array<double, 5>& timers() const { return timers_; }
+  /// Per thread, the seconds it worked in the fused pass (when timers are enabled): the rest of
+  /// the pass's wall time it waited for the other threads.
+  std::vector<double> thread_busy() const;
 
   /// Call after changing radii, adding particles or changing the density: recomputes masses and
   /// rebuilds the neighbour lists before the next step.
@@ -219,10 +223,11 @@ class Simulation {
   std::vector<Vec2> wall_f_;
   std::vector<unsigned char> wall_touch_;
   std::vector<BandSums> band_sums_;
-  /// Per thread (one cache line each): the last fused pass whose last band it has evaluated.
+  /// Per thread (one cache line each): the last fused pass in which it has evaluated its top band.
   std::vector<std::int64_t> run_done_;
-  std::int64_t pass_ = 0;                           ///< fused passes so far
-  bool dashpots_ = false;                           ///< viscous dashpots active this step
+  std::int64_t pass_ = 0;     ///< fused passes so far
+  std::vector<double> busy_;  ///< per thread (one cache line each), see thread_busy()
+  bool dashpots_ = false;     ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
   /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
   /// particle (see compute_pair_forces).
