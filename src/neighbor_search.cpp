@@ -76,24 +76,35 @@ PairCandidates find_pair_candidates(const Particles& p, double skin) {
     counts.resize(hi - lo);
     std::vector<std::int32_t> mine;
     for (std::int64_t i = lo; i < hi; ++i) {
-      mine.clear();
       const double xi = p.x[i], yi = p.y[i], ri = p.r[i];
       const int cx = g.cell_x(xi), cy = g.cell_y(yi);
-      for (int gy = std::max(cy - 1, 0); gy <= std::min(cy + 1, g.ny - 1); ++gy) {
-        for (int gx = std::max(cx - 1, 0); gx <= std::min(cx + 1, g.nx - 1); ++gx) {
-          const int cell = gy * g.nx + gx;
-          for (std::int32_t k = g.start[cell]; k < g.start[cell + 1]; ++k) {
-            const std::int32_t j = g.items[k];
-            if (j <= i) continue;
-            const double dx = p.x[j] - xi, dy = p.y[j] - yi;
-            const double cut = ri + p.r[j] + skin;
-            if (dx * dx + dy * dy < cut * cut) mine.push_back(j);
-          }
+      const int gx0 = std::max(cx - 1, 0), gx1 = std::min(cx + 1, g.nx - 1);
+      const int gy0 = std::max(cy - 1, 0), gy1 = std::min(cy + 1, g.ny - 1);
+      // Room for every particle of the 3 x 3 cells: each is stored, and kept (the count
+      // advanced) only if it is a candidate. Without branches: whether j > i and whether it is
+      // near are both close to random, and mispredicted branches cost more than the tests.
+      std::size_t room = 0;
+      for (int gy = gy0; gy <= gy1; ++gy)
+        room += static_cast<std::size_t>(g.start[gy * g.nx + gx1 + 1] - g.start[gy * g.nx + gx0]);
+      if (mine.size() < room) mine.resize(room);
+      std::size_t found = 0;
+      for (int gy = gy0; gy <= gy1; ++gy) {
+        // The cells of a row are contiguous in `items`.
+        const std::int32_t k0 = g.start[gy * g.nx + gx0], k1 = g.start[gy * g.nx + gx1 + 1];
+        for (std::int32_t k = k0; k < k1; ++k) {
+          const std::int32_t j = g.items[k];
+          const double dx = p.x[j] - xi, dy = p.y[j] - yi;
+          const double cut = ri + p.r[j] + skin;
+          mine[found] = j;
+          found += static_cast<std::size_t>((j > i) & (dx * dx + dy * dy < cut * cut));
         }
       }
-      std::sort(mine.begin(), mine.end());
-      counts[i - lo] = static_cast<std::int32_t>(mine.size());
-      js.insert(js.end(), mine.begin(), mine.end());
+      // A handful of entries: insertion sort.
+      for (std::size_t a = 1; a < found; ++a)
+        for (std::size_t c = a; c > 0 && mine[c - 1] > mine[c]; --c)
+          std::swap(mine[c - 1], mine[c]);
+      counts[i - lo] = static_cast<std::int32_t>(found);
+      js.insert(js.end(), mine.begin(), mine.begin() + static_cast<std::ptrdiff_t>(found));
     }
   }
   std::size_t total = 0;

@@ -526,9 +526,12 @@ void Simulation::finish_band(std::size_t band, BandSums& s) {
       std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_lo) - wcon_.p.begin());
   const auto k_hi = static_cast<std::size_t>(
       std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
-  wall_contacts(k_lo, k_hi, s);
+  BandSums sums;  // summed here, stored once
+  sums.pair = s.pair;
+  wall_contacts(k_lo, k_hi, sums);
   for (std::int64_t lo = p_lo; lo < p_hi; lo += kBlock)
-    integrate_range(lo, std::min(lo + kBlock, p_hi), s);
+    integrate_range(lo, std::min(lo + kBlock, p_hi), sums);
+  s = sums;
 }
 
 void Simulation::fused_forces_and_motion() {
@@ -540,7 +543,9 @@ void Simulation::fused_forces_and_motion() {
   wall_f_.resize(wcon_.size());
   wall_touch_.resize(wcon_.size());
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
-  band_sums_.assign(static_cast<std::size_t>(nbands), BandSums{});
+  // Each band's sums are written by the thread that owns the band (pair_band, finish_band), not
+  // cleared here: the lines stay in that thread's cache.
+  band_sums_.resize(static_cast<std::size_t>(nbands));
   PairKernelData base = kernel_data();  // pair_band picks the accumulators
   base.rec = rec_.data();
   // At most one thread per band, so that every thread has a run.
