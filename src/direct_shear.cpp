@@ -477,8 +477,10 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
     };
     if (st.shear_step == 0) record(0);
     while (st.shear_step < total) {
-      sim->step();
-      const std::int64_t s = ++st.shear_step;
+      // To the next row at once (run() keeps its threads between steps).
+      const std::int64_t next = std::min(total, (st.shear_step / every + 1) * every);
+      sim->run(next - st.shear_step);
+      const std::int64_t s = st.shear_step = next;
       if (s % every == 0 || s == total) {
         check_state(*sim, c, "shear");
         record(s);

@@ -79,12 +79,15 @@ SceneRunSummary run_scene(const Scene& scene, const SceneRunOptions& opt) {
   // State at t = 0 (contacts evaluated at the first step).
   write_outputs(sim, pcsv, wcsv, ecsv);
   Progress progress(opt.progress);
-  for (std::int64_t s = 1; s <= nsteps; ++s) {
-    sim.step();
+  // Up to the next output time (or 4096 steps, for the progress line) at once: run() keeps its
+  // threads between steps.
+  for (std::int64_t s = 0; s < nsteps;) {
+    const std::int64_t next = std::min({nsteps, (s / every + 1) * every, s + 4096});
+    sim.run(next - s);
+    s = next;
     if (s % every == 0 || s == nsteps) write_outputs(sim, pcsv, wcsv, ecsv);
-    if ((s & 255) == 0)
-      progress.update("simulate", static_cast<double>(s) / static_cast<double>(nsteps), s,
-                      fmt::format("t = {:.4g} s", sim.time()));
+    progress.update("simulate", static_cast<double>(s) / static_cast<double>(nsteps), s,
+                    fmt::format("t = {:.4g} s", sim.time()));
   }
   pcsv.close();
   wcsv.close();

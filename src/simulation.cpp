@@ -11,10 +11,13 @@
 
 #include <omp.h>
 
+#include "spin_barrier.hpp"
+
 namespace gs {
 namespace {
 
 constexpr std::int64_t kBlock = 1024;  // reduction block (contacts or particles)
+constexpr std::size_t kLine = 8;       // doubles or int64 per cache line (per-thread slots)
 
 std::int64_t num_blocks(std::size_t n) {
   return (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock;
@@ -534,7 +537,56 @@ void Simulation::finish_band(std::size_t band, BandSums& s) {
   s = sums;
 }
 
-void Simulation::fused_forces_and_motion() {
+void Simulation::split_bands(std::int64_t nbands, int threads) {
+  const auto nt = static_cast<std::size_t>(threads);
+  if (cuts_.size() != nt + 1 || cuts_.back() != nbands) {
+    // A new split (first pass, another thread count or another band count): the same shares of
+    // the bands as before where there was one, else even.
+    const bool keep = cuts_.size() == nt + 1 && cuts_.back() > 0;
+    const std::int64_t old_total = keep ? cuts_.back() : 1;
+    std::vector<std::int64_t> cuts(nt + 1);
+    for (std::size_t t = 0; t <= nt; ++t)
+      cuts[t] = keep ? (cuts_[t] * nbands + old_total / 2) / old_total
+                     : nbands * static_cast<std::int64_t>(t) / threads;
+    for (std::size_t t = 1; t <= nt; ++t)  // every run at least one band
+      cuts[t] = std::max(cuts[t], cuts[t - 1] + 1);
+    cuts[nt] = nbands;
+    for (std::size_t t = nt; t-- > 1;) cuts[t] = std::min(cuts[t], cuts[t + 1] - 1);
+    cuts_ = std::move(cuts);
+    if (!keep) band_cost_.assign(nt, 0.0);
+  }
+  if (run_work_.size() < kLine * nt) run_work_.resize(kLine * nt, 0.0);
+}
+
+void Simulation::balance_bands(int threads) {
+  // Seconds per band of each run, smoothed over passes (a sample at most twice the mean, so that
+  // a thread the host paused once does not move the split): the runs are then resized, by one
+  // band per pass at most, so that their predicted times are equal. Only the speed changes:
+  // which thread evaluates a band never changes a result.
+  const auto nt = static_cast<std::size_t>(threads);
+  double speed_sum = 0.0;
+  for (std::size_t t = 0; t < nt; ++t) {
+    const double bands = static_cast<double>(cuts_[t + 1] - cuts_[t]);
+    const double sample = run_work_[kLine * t] / bands;
+    double& c = band_cost_[t];
+    c = c > 0.0 ? c + 0.1 * (std::min(sample, 2.0 * c) - c) : sample;
+    if (!(c > 0.0)) return;  // no timing yet
+    speed_sum += 1.0 / c;
+  }
+  const double nbands = static_cast<double>(cuts_.back());
+  double below = 0.0;  // the share of the bands below cut t
+  for (std::size_t t = 1; t < nt; ++t) {
+    below += 1.0 / band_cost_[t - 1] / speed_sum;
+    const double target = below * nbands;
+    const double cut = static_cast<double>(cuts_[t]);
+    if (target > cut + 0.75 && cuts_[t] + 1 < cuts_[t + 1])
+      ++cuts_[t];
+    else if (target < cut - 0.75 && cuts_[t] - 1 > cuts_[t - 1])
+      --cuts_[t];
+  }
+}
+
+int Simulation::prepare_pass(int max_threads) {
   const std::size_t n = p_.size();
   dashpots_ = false;
   for (auto* v : {&acc_even_, &acc_odd_})
@@ -546,48 +598,59 @@ void Simulation::fused_forces_and_motion() {
   // Each band's sums are written by the thread that owns the band (pair_band, finish_band), not
   // cleared here: the lines stay in that thread's cache.
   band_sums_.resize(static_cast<std::size_t>(nbands));
-  PairKernelData base = kernel_data();  // pair_band picks the accumulators
-  base.rec = rec_.data();
+  pass_base_ = kernel_data();  // pair_band picks the accumulators
+  pass_base_.rec = rec_.data();
+  pass_nbands_ = nbands;
   // At most one thread per band, so that every thread has a run.
-  const int threads = static_cast<int>(std::min<std::int64_t>(omp_get_max_threads(), nbands));
-  constexpr std::size_t kLine = 8;  // int64 per cache line: one flag per line
+  const int threads = static_cast<int>(std::min<std::int64_t>(std::max(max_threads, 1), nbands));
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
-  const std::int64_t pass = ++pass_;
-  const bool timed = timers_on_;
-  if (timed && busy_.size() < kLine * static_cast<std::size_t>(threads))
+  if (busy_.size() < kLine * static_cast<std::size_t>(threads))
     busy_.resize(kLine * static_cast<std::size_t>(threads), 0.0);
-#pragma omp parallel num_threads(threads) if (threads > 1)
-  {
-    using Clock = std::chrono::steady_clock;
-    const Clock::time_point start = timed ? Clock::now() : Clock::time_point{};
-    double waited = 0.0;
-    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-    const std::int64_t b0 = nbands * t / nt, b1 = nbands * (t + 1) / nt;
-    // The run is swept downwards: pair(b) completes band b + 1 (its contacts and band b's are
-    // then evaluated), which is finished at once. The run's top band is evaluated first, which
-    // is what the next run waits for to finish its bottom band, at its end.
-    for (std::int64_t b = b1 - 1; b >= b0; --b) {
-      BandSums& s = band_sums_[static_cast<std::size_t>(b)];
-      pair_band(base, static_cast<std::size_t>(b), s.pair);
-      if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
-        std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
-      if (b + 1 < b1)
-        finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)]);
-    }
-    // The bottom band also takes contributions from the top band of the run below.
-    if (t > 0) {
-      const Clock::time_point w0 = timed ? Clock::now() : Clock::time_point{};
-      std::atomic_ref<std::int64_t> prev(run_done_[kLine * (t - 1)]);
-      for (int spin = 0; prev.load(std::memory_order_acquire) < pass; ++spin) {
-        if (spin > 4096) std::this_thread::yield();
-      }
-      if (timed) waited = std::chrono::duration<double>(Clock::now() - w0).count();
-    }
-    finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
-    if (timed)
-      busy_[kLine * t] += std::chrono::duration<double>(Clock::now() - start).count() - waited;
+  ++pass_;
+  split_bands(nbands, threads);
+  return threads;
+}
+
+void Simulation::sweep_run(int t, int nt) {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  double waited = 0.0;
+  const std::int64_t pass = pass_, nbands = pass_nbands_;
+  const bool own_split = cuts_.size() == static_cast<std::size_t>(nt) + 1;  // else an even split
+  const std::int64_t b0 = own_split ? cuts_[t] : nbands * t / nt;
+  const std::int64_t b1 = own_split ? cuts_[t + 1] : nbands * (t + 1) / nt;
+  // The run is swept downwards: pair(b) completes band b + 1 (its contacts and band b's are
+  // then evaluated), which is finished at once. The run's top band is evaluated first, which
+  // is what the next run waits for to finish its bottom band, at its end.
+  for (std::int64_t b = b1 - 1; b >= b0; --b) {
+    BandSums& s = band_sums_[static_cast<std::size_t>(b)];
+    pair_band(pass_base_, static_cast<std::size_t>(b), s.pair);
+    if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
+      std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
+    if (b + 1 < b1)
+      finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)]);
   }
+  // The bottom band also takes contributions from the top band of the run below.
+  if (t > 0) {
+    const Clock::time_point w0 = Clock::now();
+    std::atomic_ref<std::int64_t> prev(run_done_[kLine * (t - 1)]);
+    for (int spin = 0; prev.load(std::memory_order_acquire) < pass; ++spin) {
+      if (spin < SpinBarrier::kSpins)
+        spin_pause();
+      else
+        std::this_thread::yield();
+    }
+    waited = std::chrono::duration<double>(Clock::now() - w0).count();
+  }
+  finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
+  const double worked = std::chrono::duration<double>(Clock::now() - start).count() - waited;
+  run_work_[kLine * t] = worked;
+  if (timers_on_) busy_[kLine * t] += worked;
+}
+
+void Simulation::close_pass(int threads) {
+  if (threads > 1) balance_bands(threads);
   for (const auto& e : band_sums_) {
     acc_.friction += e.pair[0];
     acc_.rolling += e.pair[1];
@@ -604,36 +667,64 @@ void Simulation::fused_forces_and_motion() {
   }
 }
 
+void Simulation::fused_forces_and_motion() {
+  const int threads = prepare_pass(omp_get_max_threads());
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  sweep_run(omp_get_thread_num(), omp_get_num_threads());
+  close_pass(threads);
+}
+
 std::vector<double> Simulation::thread_busy() const {
   std::vector<double> out;
-  for (std::size_t k = 0; k < busy_.size(); k += 8) out.push_back(busy_[k]);
+  for (std::size_t k = 0; k < busy_.size(); k += kLine) out.push_back(busy_[k]);
   return out;
 }
 
-void Simulation::step() {
+bool Simulation::fused() const {
+  return params_.fused_step && !bb_.dashpots && !bw_.dashpots;
+}
+
+void Simulation::begin_step() {
   if (!(dt_ > 0.0)) throw std::logic_error("time step not set");
-  using Clock = std::chrono::steady_clock;
-  Clock::time_point t0, t1, t2, t3;
-  if (timers_on_) t0 = Clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   if (needs_rebuild())
     rebuild_neighbors();
   else if (needs_wall_rebuild())
     rebuild_wall_list();
-  if (timers_on_) t1 = Clock::now();
-  const bool fused = params_.fused_step && !bb_.dashpots && !bw_.dashpots;
-  if (fused) {
-    fused_forces_and_motion();
-    if (timers_on_) t2 = Clock::now();
-    for (auto& ctl : controllers_) ctl(*this);
-    if (timers_on_) t3 = Clock::now();
-  } else {
-    compute_pair_forces();
-    if (timers_on_) t2 = Clock::now();
-    compute_wall_forces();
-    for (auto& ctl : controllers_) ctl(*this);
-    if (timers_on_) t3 = Clock::now();
-    integrate();
+  if (timers_on_)
+    timers_[0] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Simulation::end_step() {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto& ctl : controllers_) ctl(*this);
+  for (auto& wl : walls_) {
+    acc_.wall_work -= dot(wl.force, wl.velocity) * dt_;
+    wl.a = wl.a + dt_ * wl.velocity;
+    wl.b = wl.b + dt_ * wl.velocity;
   }
+  time_ += dt_;
+  ++step_;
+  if (timers_on_)
+    timers_[2] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Simulation::step() {
+  begin_step();
+  using Clock = std::chrono::steady_clock;
+  const auto t1 = Clock::now();
+  if (fused()) {
+    fused_forces_and_motion();
+    if (timers_on_) timers_[4] += std::chrono::duration<double>(Clock::now() - t1).count();
+    end_step();
+    return;
+  }
+  compute_pair_forces();
+  const auto t2 = Clock::now();
+  compute_wall_forces();
+  for (auto& ctl : controllers_) ctl(*this);
+  const auto t3 = Clock::now();
+  integrate();
   for (auto& wl : walls_) {
     acc_.wall_work -= dot(wl.force, wl.velocity) * dt_;
     wl.a = wl.a + dt_ * wl.velocity;
@@ -643,15 +734,71 @@ void Simulation::step() {
   ++step_;
   if (timers_on_) {
     const auto t4 = Clock::now();
-    timers_[0] += std::chrono::duration<double>(t1 - t0).count();
-    timers_[fused ? 4 : 1] += std::chrono::duration<double>(t2 - t1).count();
+    timers_[1] += std::chrono::duration<double>(t2 - t1).count();
     timers_[2] += std::chrono::duration<double>(t3 - t2).count();
-    timers_[fused ? 2 : 3] += std::chrono::duration<double>(t4 - t3).count();
+    timers_[3] += std::chrono::duration<double>(t4 - t3).count();
   }
 }
 
 void Simulation::run(std::int64_t steps) {
-  for (std::int64_t s = 0; s < steps; ++s) step();
+  const int max_threads = omp_get_max_threads();
+  std::int64_t done = 0;
+  while (done < steps) {
+    if (!fused() || max_threads < 2) {
+      step();
+      ++done;
+      continue;
+    }
+    // Several steps in one parallel region, which lasts until the lists need a rebuild (done
+    // outside, with its own parallel loops) or the records must be packed again; the serial
+    // parts of each step run on the master thread between two barriers. The same work in the
+    // same order as step(): the same bits, without a fork and a join per step.
+    begin_step();
+    const int threads = prepare_pass(max_threads);
+    if (threads < 2) {
+      const auto t1 = std::chrono::steady_clock::now();
+      sweep_run(0, 1);
+      close_pass(1);
+      if (timers_on_)
+        timers_[4] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+      end_step();
+      ++done;
+      continue;
+    }
+    bool more = true;
+    int team = threads;
+    SpinBarrier barrier(threads);
+#pragma omp parallel num_threads(threads)
+    {
+      using Clock = std::chrono::steady_clock;
+      const int t = omp_get_thread_num();
+#pragma omp single
+      if (omp_get_num_threads() != team) {  // the runtime gave fewer threads: split again
+        team = omp_get_num_threads();
+        barrier.set_threads(team);
+        prepare_pass(team);
+      }
+      Clock::time_point t1 = Clock::now();
+      for (;;) {
+        sweep_run(t, team);
+        barrier.wait();
+        if (t == 0) {
+          close_pass(team);
+          if (timers_on_) timers_[4] += std::chrono::duration<double>(Clock::now() - t1).count();
+          end_step();
+          ++done;
+          more = done < steps && fused() && !records_stale_ && !needs_rebuild() &&
+                 !needs_wall_rebuild();
+          if (more) {
+            prepare_pass(team);
+            t1 = Clock::now();
+          }
+        }
+        barrier.wait();
+        if (!more) break;
+      }
+    }
+  }
 }
 
 Simulation::NeighborState Simulation::neighbor_state() const {

@@ -16,7 +16,10 @@
 //   4. walls translate.
 // Each thread sweeps a contiguous run of bands downwards (evaluating band b completes band b + 1);
 // it evaluates its top band first, and finishes its bottom band last, once the run below has
-// evaluated its own top band (one flag per thread, no barrier inside the step).
+// evaluated its own top band (one flag per thread, no barrier inside the step). The split of the
+// bands between the threads follows their measured speed (which never changes a result). run()
+// keeps one parallel region over the steps between two neighbour rebuilds: the serial parts of a
+// step (sums, wall resultants, controllers) run on the master between two spinning barriers.
 // With dashpots (or `fused_step` off) step 2 is done as three passes over all particles instead
 // (contacts, walls, integration): the same trajectory bit for bit, the energy sums grouped
 // differently.
@@ -80,7 +83,8 @@ class Simulation {
   void step();
   void run(std::int64_t steps);
   /// Called every step after the wall resultants are known (the particles have moved by then)
-  /// and before the walls move (servo control).
+  /// and before the walls move (servo control). Runs on one thread, possibly inside the engine's
+  /// parallel region: it must not throw.
   void add_controller(Controller c) { controllers_.push_back(std::move(c)); }
   void clear_controllers() { controllers_.clear(); }
 
@@ -178,9 +182,24 @@ class Simulation {
     double wall_slip = 0.0, wall_roll = 0.0, wall_dash = 0.0;
     double damp = 0.0, grav = 0.0, d2max = 0.0;
   };
-  /// Steps 2 of the fused step (see the top of this file).
+  /// Step 2 of the fused step (see the top of this file): prepare_pass (serial; returns the
+  /// number of threads, at most max_threads), sweep_run by each thread t of nt, close_pass
+  /// (serial: sums, wall resultants, the balance of the runs).
   void fused_forces_and_motion();
+  int prepare_pass(int max_threads);
+  void sweep_run(int t, int nt);
+  void close_pass(int threads);
+  bool fused() const;
+  /// Step 1 (the neighbour lists) and steps 3-4 with the clock (controllers, walls).
+  void begin_step();
+  void end_step();
+  PairKernelData pass_base_;
+  std::int64_t pass_nbands_ = 0;
   void finish_band(std::size_t band, BandSums& s);
+  /// Sets cuts_ for this pass: thread t sweeps bands [cuts_[t], cuts_[t + 1]).
+  void split_bands(std::int64_t nbands, int threads);
+  /// Moves the cuts towards equal times from the runs' measured work (run_work_).
+  void balance_bands(int threads);
   /// Wall contacts [k_lo, k_hi): forces into the even accumulators and wall_f_; adds the
   /// dissipation to s.
   void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s);
@@ -225,9 +244,12 @@ class Simulation {
   std::vector<BandSums> band_sums_;
   /// Per thread (one cache line each): the last fused pass in which it has evaluated its top band.
   std::vector<std::int64_t> run_done_;
-  std::int64_t pass_ = 0;     ///< fused passes so far
-  std::vector<double> busy_;  ///< per thread (one cache line each), see thread_busy()
-  bool dashpots_ = false;     ///< viscous dashpots active this step
+  std::int64_t pass_ = 0;           ///< fused passes so far
+  std::vector<double> busy_;        ///< per thread (one cache line each), see thread_busy()
+  std::vector<std::int64_t> cuts_;  ///< the runs of bands of the threads (see split_bands)
+  std::vector<double> run_work_;    ///< per thread (one cache line each): seconds of the last pass
+  std::vector<double> band_cost_;   ///< per thread: smoothed seconds per band
+  bool dashpots_ = false;           ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
   /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
   /// particle (see compute_pair_forces).

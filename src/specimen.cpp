@@ -128,9 +128,10 @@ Particles generate_specimen(const SpecimenParams& sp, const ShearBoxGeometry& bo
     for (std::size_t k = 0; k < q.size(); ++k) q.r[k] = inc == K ? final_r[q.id[k]] : q.r[k] * f;
     sim.particles_changed();
     sim.set_time_step(sp.timestep_safety * sim.critical_time_step());
-    for (std::int64_t s = 0; s < sp.steps_per_increment; ++s) {
-      sim.step();
-      if (progress && (s & 1023) == 0)
+    // In chunks of 1024 steps (run() keeps its threads between steps), progress after each.
+    for (std::int64_t s = 0; s < sp.steps_per_increment; s += 1024) {
+      sim.run(std::min<std::int64_t>(1024, sp.steps_per_increment - s));
+      if (progress)
         progress(
             "expand",
             (inc - 1 + static_cast<double>(s) / static_cast<double>(sp.steps_per_increment)) / K,
