@@ -695,9 +695,10 @@ void Simulation::begin_step() {
     timers_[0] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void Simulation::end_step() {
+void Simulation::end_step(bool controllers) {
   const auto t0 = std::chrono::steady_clock::now();
-  for (auto& ctl : controllers_) ctl(*this);
+  if (controllers)
+    for (auto& ctl : controllers_) ctl(*this);
   for (auto& wl : walls_) {
     acc_.wall_work -= dot(wl.force, wl.velocity) * dt_;
     wl.a = wl.a + dt_ * wl.velocity;
@@ -716,7 +717,7 @@ void Simulation::step() {
   if (fused()) {
     fused_forces_and_motion();
     if (timers_on_) timers_[4] += std::chrono::duration<double>(Clock::now() - t1).count();
-    end_step();
+    end_step(true);
     return;
   }
   compute_pair_forces();
@@ -725,19 +726,13 @@ void Simulation::step() {
   for (auto& ctl : controllers_) ctl(*this);
   const auto t3 = Clock::now();
   integrate();
-  for (auto& wl : walls_) {
-    acc_.wall_work -= dot(wl.force, wl.velocity) * dt_;
-    wl.a = wl.a + dt_ * wl.velocity;
-    wl.b = wl.b + dt_ * wl.velocity;
-  }
-  time_ += dt_;
-  ++step_;
   if (timers_on_) {
     const auto t4 = Clock::now();
     timers_[1] += std::chrono::duration<double>(t2 - t1).count();
     timers_[2] += std::chrono::duration<double>(t3 - t2).count();
     timers_[3] += std::chrono::duration<double>(t4 - t3).count();
   }
+  end_step(false);  // the controllers have run
 }
 
 void Simulation::run(std::int64_t steps) {
@@ -761,7 +756,7 @@ void Simulation::run(std::int64_t steps) {
       close_pass(1);
       if (timers_on_)
         timers_[4] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-      end_step();
+      end_step(true);
       ++done;
       continue;
     }
@@ -785,7 +780,7 @@ void Simulation::run(std::int64_t steps) {
         if (t == 0) {
           close_pass(team);
           if (timers_on_) timers_[4] += std::chrono::duration<double>(Clock::now() - t1).count();
-          end_step();
+          end_step(true);
           ++done;
           more = done < steps && fused() && !records_stale_ && !needs_rebuild() &&
                  !needs_wall_rebuild();

@@ -190,9 +190,9 @@ class Simulation {
   void sweep_run(int t, int nt);
   void close_pass(int threads);
   bool fused() const;
-  /// Step 1 (the neighbour lists) and steps 3-4 with the clock (controllers, walls).
+  /// Step 1 (the neighbour lists) and steps 3-4 with the clock (controllers if asked, walls).
   void begin_step();
-  void end_step();
+  void end_step(bool controllers);
   PairKernelData pass_base_;
   std::int64_t pass_nbands_ = 0;
   void finish_band(std::size_t band, BandSums& s);
