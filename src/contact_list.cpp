@@ -15,27 +15,144 @@ std::vector<T> permuted(const std::vector<T>& v, const std::vector<std::size_t>&
 
 }  // namespace
 
-void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles) {
-  if (!in_pair_order()) restore_order(num_particles);  // after partition_touching
-  const std::size_t m = cand.i.size();
-  std::vector<double> nfs(m, 0.0), nmom(m, 0.0), nfn(m, 0.0);
-  // Linear merge of two (i, j)-sorted lists.
-  std::size_t a = 0;
-  for (std::size_t k = 0; k < m; ++k) {
-    const std::int64_t key = (static_cast<std::int64_t>(cand.i[k]) << 32) | cand.j[k];
-    while (a < i.size() && ((static_cast<std::int64_t>(i[a]) << 32) | j[a]) < key) ++a;
-    if (a < i.size() && i[a] == cand.i[k] && j[a] == cand.j[k]) {
-      nfs[k] = fs[a];
-      nmom[k] = moment[a];
-      nfn[k] = fn[a];
+namespace {
+
+inline std::int64_t pair_key(std::int32_t i, std::int32_t j) {
+  return (static_cast<std::int64_t>(i) << 32) | static_cast<std::uint32_t>(j);
+}
+
+}  // namespace
+
+bool PairContacts::merge_history(std::size_t o_lo, std::size_t o_hi, std::int32_t p_lo,
+                                 std::int32_t p_hi, const PairCandidates& cand, std::size_t k_lo,
+                                 std::size_t k_hi, double* hfs, double* hmom, double* hfn) const {
+  // The old contacts of particles [p_lo, p_hi) as i: one or two runs sorted by (i, j) (the
+  // touching contacts, then the open ones). Anything else is left to the caller.
+  std::size_t split = o_hi;
+  for (std::size_t a = o_lo; a < o_hi; ++a) {
+    if (i[a] < p_lo || i[a] >= p_hi) return false;
+    if (a > o_lo && pair_key(i[a], j[a]) <= pair_key(i[a - 1], j[a - 1])) {
+      if (split != o_hi) return false;
+      split = a;
     }
   }
-  i = cand.i;
-  j = cand.j;
-  fs = std::move(nfs);
-  moment = std::move(nmom);
-  fn = std::move(nfn);
-  index(num_particles);
+  // Three-way merge: the new candidates in (i, j) order against both runs.
+  std::size_t a1 = o_lo, a2 = split;
+  for (std::size_t k = k_lo; k < k_hi; ++k) {
+    const std::int64_t key = pair_key(cand.i[k], cand.j[k]);
+    while (a1 < split && pair_key(i[a1], j[a1]) < key) ++a1;
+    while (a2 < o_hi && pair_key(i[a2], j[a2]) < key) ++a2;
+    std::size_t from = o_hi;  // none
+    if (a1 < split && pair_key(i[a1], j[a1]) == key)
+      from = a1;
+    else if (a2 < o_hi && pair_key(i[a2], j[a2]) == key)
+      from = a2;
+    if (from != o_hi) {
+      hfs[k] = fs[from];
+      hmom[k] = moment[from];
+      hfn[k] = fn[from];
+    } else {
+      hfs[k] = hmom[k] = hfn[k] = 0.0;
+    }
+  }
+  return true;
+}
+
+void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles,
+                           std::size_t old_band, std::size_t band, const std::vector<double>& r) {
+  const std::size_t m = cand.i.size();
+  const auto n = static_cast<std::int64_t>(num_particles);
+  if (i.empty() || i_start.size() != num_particles + 1 ||
+      i_start.back() != static_cast<std::int32_t>(i.size()))
+    restore_order(num_particles);  // lists set directly, or none yet: the (i, j) order, indexed
+  // The candidates of particles [p, ...) begin at first_cand(p) (cand is sorted by i).
+  const auto first_cand = [&](std::int64_t q) {
+    return static_cast<std::size_t>(
+        std::lower_bound(cand.i.begin(), cand.i.end(), static_cast<std::int32_t>(q)) -
+        cand.i.begin());
+  };
+  // Scratch and next arrays keep their memory from one rebuild to the next (fresh pages cost
+  // more than the merge); every element is written below.
+  std::vector<double>& hfs = spare_.hfs;  // history in candidate order
+  std::vector<double>& hmom = spare_.hmom;
+  std::vector<double>& hfn = spare_.hfn;
+  for (auto* v : {&hfs, &hmom, &hfn}) v->resize(m);
+  const std::int64_t ob =
+      old_band > 0 ? static_cast<std::int64_t>(old_band) : std::max<std::int64_t>(n, 1);
+  const std::int64_t old_chunks = (n + ob - 1) / ob;
+  const std::int64_t bb = static_cast<std::int64_t>(std::max<std::size_t>(band, 1));
+  const std::int64_t nbands = (n + bb - 1) / bb;
+  std::vector<std::int32_t>&ni = spare_.i, &nj = spare_.j, &nstart = spare_.i_start;
+  std::vector<double>&nfs = spare_.fs, &nmom = spare_.moment, &nfn = spare_.fn;
+  std::vector<double>&nrbar = spare_.rbar, &ninv = spare_.inv_rbar2;
+  for (auto* v : {&ni, &nj}) v->resize(m);
+  nstart.resize(num_particles + 1);
+  for (auto* v : {&nfs, &nmom, &nfn, &nrbar, &ninv}) v->resize(m);
+  bool ok = true;
+#pragma omp parallel if (m > 4096)
+  {
+    // History: per chunk of the old bands (their contacts are contiguous), merged with the
+    // candidates of the same particles.
+#pragma omp for schedule(static) reduction(&& : ok)
+    for (std::int64_t c = 0; c < old_chunks; ++c) {
+      const std::int64_t p_lo = c * ob, p_hi = std::min(n, p_lo + ob);
+      ok = merge_history(static_cast<std::size_t>(i_start[p_lo]),
+                         static_cast<std::size_t>(i_start[p_hi]), static_cast<std::int32_t>(p_lo),
+                         static_cast<std::int32_t>(p_hi), cand, first_cand(p_lo), first_cand(p_hi),
+                         hfs.data(), hmom.data(), hfn.data()) &&
+           ok;
+    }
+  }
+  if (!ok) {
+    // Not the layout this engine writes (another band size, say): the (i, j) order first.
+    restore_order(num_particles);
+    merge_history(0, i.size(), 0, static_cast<std::int32_t>(std::max<std::int64_t>(n, 1)), cand, 0,
+                  m, hfs.data(), hmom.data(), hfn.data());
+  }
+#pragma omp parallel for schedule(static) if (m > 4096)
+  for (std::int64_t b = 0; b < nbands; ++b) {
+    // Within each new band, the contacts that touched in the last step first, then the open
+    // ones, each part in (i, j) order (the band's range of contacts is that of its particles);
+    // the rolling radii with them.
+    const std::int64_t p_lo = b * bb, p_hi = std::min(n, p_lo + bb);
+    const std::size_t k_lo = first_cand(p_lo), k_hi = first_cand(p_hi);
+    std::size_t touching = 0;
+    for (std::size_t k = k_lo; k < k_hi; ++k) touching += hfn[k] > 0.0 ? 1 : 0;
+    std::size_t at_t = k_lo, at_o = k_lo + touching;
+    for (std::size_t k = k_lo; k < k_hi; ++k) {
+      const std::size_t t = hfn[k] > 0.0 ? 1 : 0;  // without a branch: t is close to random
+      const std::size_t q = t ? at_t : at_o;
+      at_t += t;
+      at_o += 1 - t;
+      ni[q] = cand.i[k];
+      nj[q] = cand.j[k];
+      nfs[q] = hfs[k];
+      nmom[q] = hmom[k];
+      nfn[q] = hfn[k];
+    }
+    // The divisions in a loop of their own, which overlaps them.
+    for (std::size_t q = k_lo; q < k_hi; ++q) {
+      const double ri = r[ni[q]], rj = r[nj[q]];
+      nrbar[q] = ri * rj / (ri + rj);
+      ninv[q] = 1.0 / (nrbar[q] * nrbar[q]);
+    }
+    // The band index: contacts with i == p begin where those of p - 1 end (counted in
+    // candidate order; the band's boundaries are kept by the partition).
+    std::size_t k = k_lo;
+    for (std::int64_t q = p_lo; q < p_hi; ++q) {
+      nstart[q] = static_cast<std::int32_t>(k);
+      while (k < k_hi && cand.i[k] == q) ++k;
+    }
+  }
+  nstart[num_particles] = static_cast<std::int32_t>(m);
+  i.swap(ni);
+  j.swap(nj);
+  fs.swap(nfs);
+  moment.swap(nmom);
+  fn.swap(nfn);
+  rbar.swap(nrbar);
+  inv_rbar2.swap(ninv);
+  i_start.swap(nstart);
 }
 
 void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles) {
@@ -81,30 +198,6 @@ void PairContacts::apply(const std::vector<std::size_t>& order) {
   fs = permuted(fs, order);
   moment = permuted(moment, order);
   fn = permuted(fn, order);
-}
-
-bool PairContacts::in_pair_order() const {
-  for (std::size_t k = 1; k < i.size(); ++k)
-    if (i[k - 1] > i[k] || (i[k - 1] == i[k] && j[k - 1] >= j[k])) return false;
-  return true;
-}
-
-void PairContacts::partition_touching(std::size_t band, std::size_t num_particles) {
-  // Within each band, the contacts touching in the last step first, then the open ones, each
-  // part in (i, j) order. The band boundaries of i_start stay valid (it counts contacts by i).
-  const std::size_t m = i.size();
-  std::vector<std::size_t> order;
-  order.reserve(m);
-  for (std::size_t p_lo = 0; p_lo < num_particles; p_lo += band) {
-    const std::size_t p_hi = std::min(num_particles, p_lo + band);
-    const auto c_lo = static_cast<std::size_t>(i_start[p_lo]);
-    const auto c_hi = static_cast<std::size_t>(i_start[p_hi]);
-    for (std::size_t k = c_lo; k < c_hi; ++k)
-      if (fn[k] > 0.0) order.push_back(k);
-    for (std::size_t k = c_lo; k < c_hi; ++k)
-      if (!(fn[k] > 0.0)) order.push_back(k);
-  }
-  apply(order);
 }
 
 void PairContacts::update_radii(const std::vector<double>& r) {

@@ -1,10 +1,15 @@
 #pragma once
 // Candidate contacts and their history, in structure-of-arrays form.
 //
-// Ball-ball pairs are kept sorted by (i, j), i < j, so that
-//  - the history of a pair is carried over a rebuild by a linear merge of two sorted lists,
-//  - the contacts in which particle p is `i` form one contiguous range [i_start[p], i_start[p+1]),
-//    which lets the engine hand out contacts by bands of particles (see simulation.hpp).
+// Ball-ball pairs (i < j) are grouped by bands of consecutive particles i; within a band, the
+// pairs that touched at the last rebuild come first, then the others, each part sorted by (i, j).
+// So
+//  - the history of a pair is carried over a rebuild by merging each band's two sorted runs with
+//    the new candidates (bands in parallel),
+//  - the contacts of a band of particles form one contiguous range
+//    [i_start[p_lo], i_start[p_hi]), which lets the engine hand out contacts by bands (see
+//    simulation.hpp). After remap or restore_order the list is in (i, j) order and i_start
+//    bounds every particle's contacts.
 #include <cstdint>
 #include <vector>
 
@@ -14,29 +19,30 @@
 namespace gs {
 
 struct PairContacts {
-  std::vector<std::int32_t> i, j;  ///< particle indices, i < j, sorted (see partition_touching)
+  std::vector<std::int32_t> i, j;  ///< particle indices, i < j (order: see rebuild)
   std::vector<double> fs, moment;  ///< history: shear force [N/m], rolling moment [N m/m]
   std::vector<double> fn;          ///< normal spring force of the last step (0: not touching)
   // Derived from the radii at each rebuild (radii only change with a rebuild):
   std::vector<double> rbar;           ///< rolling radius R_i R_j / (R_i + R_j) [m]
   std::vector<double> inv_rbar2;      ///< 1 / rbar^2 [1/m^2]
-  std::vector<std::int32_t> i_start;  ///< contacts with i == p: [i_start[p], i_start[p+1])
+  std::vector<std::int32_t> i_start;  ///< contacts with i in [p, q): [i_start[p], i_start[q]) for
+                                      ///< p, q on band boundaries
 
   std::size_t size() const { return i.size(); }
 
-  /// Replaces the list by `cand`, keeping the history of pairs present in both.
-  void rebuild(const PairCandidates& cand, std::size_t num_particles);
+  /// Replaces the list by `cand` (sorted by (i, j)), keeping the history of pairs present in
+  /// both, and lays it out for the contact loop: within each band of `band` particles (by i),
+  /// the contacts that touched in the last step (fn > 0) first, then the open ones, each part in
+  /// (i, j) order (the vector loop then skips groups of open contacts early); rbar, inv_rbar2
+  /// and i_start with them. `old_band` is the band size of the current layout (0: unknown).
+  void rebuild(const PairCandidates& cand, std::size_t num_particles, std::size_t old_band,
+               std::size_t band, const std::vector<double>& r);
 
   /// Renames particles after a reorder (old_to_new[old] = new) and restores the (i, j) order.
   void remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles);
 
   /// Rebuilds the band index after the arrays were set directly (checkpoint restore).
   void reindex(std::size_t num_particles) { index(num_particles); }
-
-  /// Puts, within each band of `band` particles, the contacts that touched in the last step
-  /// (fn > 0) before the open ones (the contact loop then skips groups of open contacts early).
-  /// The list is no longer in (i, j) order; rebuild and remap restore it first.
-  void partition_touching(std::size_t band, std::size_t num_particles);
 
   /// Recomputes rbar and inv_rbar2 from the particle radii.
   void update_radii(const std::vector<double>& r);
@@ -45,10 +51,22 @@ struct PairContacts {
   std::size_t touching() const;
 
  private:
+  /// The arrays of the next rebuild (swapped in; the current ones become the spare ones) and
+  /// the merge's scratch: kept, with their memory, from one rebuild to the next.
+  struct Spare {
+    std::vector<std::int32_t> i, j, i_start;
+    std::vector<double> fs, moment, fn, rbar, inv_rbar2, hfs, hmom, hfn;
+  };
+  Spare spare_;
   void index(std::size_t num_particles);
   void restore_order(std::size_t num_particles);
   void apply(const std::vector<std::size_t>& order);
-  bool in_pair_order() const;
+  /// History of the candidates [k_lo, k_hi) (particles [p_lo, p_hi) as i) from the contacts
+  /// [o_lo, o_hi) into hfs, hmom, hfn at the candidates' positions; false if those contacts are
+  /// not one or two (i, j)-sorted runs of these particles.
+  bool merge_history(std::size_t o_lo, std::size_t o_hi, std::int32_t p_lo, std::int32_t p_hi,
+                     const PairCandidates& cand, std::size_t k_lo, std::size_t k_hi, double* hfs,
+                     double* hmom, double* hfn) const;
 };
 
 struct WallContacts {

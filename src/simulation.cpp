@@ -156,16 +156,18 @@ void Simulation::rebuild_neighbors() {
       records_stale_ = true;  // the records follow the old order
     }
   }
-  pairs_.rebuild(find_pair_candidates(p_, skin_), n);
+  const PairCandidates cand = find_pair_candidates(p_, skin_);
   // Band size: every contact (i, j) must have j < (band(i) + 2) B, i.e. j - i < B suffices.
   std::int32_t gap = 0;
-  for (std::size_t k = 0; k < pairs_.size(); ++k) gap = std::max(gap, pairs_.j[k] - pairs_.i[k]);
+  const auto m = static_cast<std::int64_t>(cand.i.size());
+#pragma omp parallel for reduction(max : gap) if (m > 4096)
+  for (std::int64_t k = 0; k < m; ++k) gap = std::max(gap, cand.j[k] - cand.i[k]);
   constexpr std::size_t kMinBand = 256;
+  const std::size_t old_band = pairs_.size() > 0 ? band_ : 0;
   band_ = std::max<std::size_t>(kMinBand, static_cast<std::size_t>(gap) + 1);
   // Touching contacts first within each band: the vector loop then meets groups of eight open
   // contacts, which stop after the distance test.
-  pairs_.partition_touching(band_, n);
-  pairs_.update_radii(p_.r);  // in the final order
+  pairs_.rebuild(cand, n, old_band, band_, p_.r);
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
   x_ref_ = p_.x;

@@ -49,18 +49,74 @@ TEST(NeighborSearch, SpatialOrderIsAPermutation) {
   for (std::size_t k = 0; k < perm.size(); ++k) ASSERT_EQ(perm[k], static_cast<std::int32_t>(k));
 }
 
-TEST(ContactList, HistorySurvivesRebuildAndReorder) {
+// The layout the contact loop reads: within each band of `band` particles, the pairs with
+// fn > 0 first, then the others, each part in (i, j) order; i_start bounds each band; rbar and
+// 1 / rbar^2 from the radii.
+void expect_band_layout(const PairContacts& pc, const Particles& p, std::size_t band) {
+  const std::size_t n = p.size();
+  ASSERT_EQ(pc.i_start.size(), n + 1);
+  EXPECT_EQ(pc.i_start.back(), static_cast<std::int32_t>(pc.size()));
+  for (std::size_t lo = 0; lo < n; lo += band) {
+    const std::size_t hi = std::min(n, lo + band);
+    bool open = false;
+    for (auto k = pc.i_start[lo]; k < pc.i_start[hi]; ++k) {
+      ASSERT_GE(pc.i[k], static_cast<std::int32_t>(lo));
+      ASSERT_LT(pc.i[k], static_cast<std::int32_t>(hi));
+      ASSERT_LT(pc.i[k], pc.j[k]);
+      const bool touching = pc.fn[k] > 0.0;
+      ASSERT_FALSE(open && touching) << "a touching pair after an open one in band " << lo / band;
+      if (k > pc.i_start[lo] && touching == (pc.fn[k - 1] > 0.0)) {
+        const bool ordered =
+            pc.i[k - 1] < pc.i[k] || (pc.i[k - 1] == pc.i[k] && pc.j[k - 1] < pc.j[k]);
+        ASSERT_TRUE(ordered) << "pairs out of (i, j) order at " << k;
+      }
+      open = !touching;
+      const double ri = p.r[pc.i[k]], rj = p.r[pc.j[k]];
+      EXPECT_EQ(pc.rbar[k], ri * rj / (ri + rj));
+      EXPECT_EQ(pc.inv_rbar2[k], 1.0 / (pc.rbar[k] * pc.rbar[k]));
+    }
+  }
+}
+
+TEST(ContactList, HistorySurvivesRebuildsReorderAndBandChanges) {
   Particles p = random_disks(600, 1e-4, 2e-4, 0.006, 0.006, 11);
   PairContacts pc;
-  pc.rebuild(find_pair_candidates(p, 5e-5), p.size());
+  pc.rebuild(find_pair_candidates(p, 5e-5), p.size(), 0, 64, p.r);
   ASSERT_GT(pc.size(), 100u);
-  // Tag each pair's history with a function of the (stable) particle ids.
+  expect_band_layout(pc, p, 64);
+  // Tag each pair's history with a function of the (stable) particle ids; about half of the
+  // pairs "touch" (fn > 0), so that the next rebuild reads two runs per band.
   auto tag = [&](std::int64_t a, std::int64_t b) { return static_cast<double>(a * 100000 + b); };
   for (std::size_t k = 0; k < pc.size(); ++k) {
-    pc.fs[k] = tag(p.id[pc.i[k]], p.id[pc.j[k]]);
+    const std::int64_t a = p.id[pc.i[k]], b = p.id[pc.j[k]];
+    pc.fs[k] = tag(a, b);
     pc.moment[k] = 1.0;  // +M on the lower id
+    pc.fn[k] = (a + b) % 2 == 0 ? 1.0 + static_cast<double>(a) : 0.0;
   }
-  // Reorder by a random permutation, then rebuild with a smaller skin.
+  const auto check = [&](const Particles& q, const char* when) {
+    std::size_t touching = 0;
+    for (std::size_t k = 0; k < pc.size(); ++k) {
+      const std::int64_t a = q.id[pc.i[k]], b = q.id[pc.j[k]];
+      const std::int64_t lo = std::min(a, b), hi = std::max(a, b);
+      ASSERT_EQ(pc.fs[k], tag(lo, hi)) << when;
+      ASSERT_EQ(pc.moment[k], a < b ? 1.0 : -1.0) << when;
+      ASSERT_EQ(pc.fn[k], (lo + hi) % 2 == 0 ? 1.0 + static_cast<double>(lo) : 0.0) << when;
+      touching += pc.fn[k] > 0.0 ? 1 : 0;
+    }
+    EXPECT_GT(touching, pc.size() / 4) << when;
+    EXPECT_LT(touching, 3 * pc.size() / 4) << when;
+  };
+  // The same candidates in another band size: the layout changes, the history does not.
+  pc.rebuild(find_pair_candidates(p, 5e-5), p.size(), 64, 100, p.r);
+  expect_band_layout(pc, p, 100);
+  check(p, "after a rebuild with bands of 100");
+  // A rebuild told the wrong band size of the current layout (a checkpoint of another build,
+  // say) finds the history all the same.
+  pc.rebuild(find_pair_candidates(p, 5e-5), p.size(), 37, 100, p.r);
+  expect_band_layout(pc, p, 100);
+  check(p, "after a rebuild given the wrong band size");
+  // Reorder by a random permutation, then rebuild with a smaller skin: the pairs that remain
+  // keep their history (moment sign flipped where i and j swap roles).
   std::vector<std::int32_t> perm(p.size());
   std::iota(perm.begin(), perm.end(), 0);
   std::shuffle(perm.begin(), perm.end(), std::mt19937(3));
@@ -74,21 +130,16 @@ TEST(ContactList, HistorySurvivesRebuildAndReorder) {
   std::vector<std::int32_t> old_to_new(p.size());
   for (std::size_t k = 0; k < p.size(); ++k) old_to_new[perm[k]] = static_cast<std::int32_t>(k);
   pc.remap(old_to_new, q.size());
-  pc.rebuild(find_pair_candidates(q, 2e-5), q.size());
-  std::size_t checked = 0;
-  for (std::size_t k = 0; k < pc.size(); ++k) {
-    const std::int64_t a = q.id[pc.i[k]], b = q.id[pc.j[k]];
-    ASSERT_LT(pc.i[k], pc.j[k]);
-    EXPECT_EQ(pc.fs[k], tag(std::min(a, b), std::max(a, b)));
-    EXPECT_EQ(pc.moment[k], a < b ? 1.0 : -1.0);
-    ++checked;
-  }
-  EXPECT_GT(checked, 50u);
-  // Band index: the contacts of particle r as i are [i_start[r], i_start[r+1]).
+  // After remap the list is in (i, j) order and i_start bounds every particle's contacts.
   for (std::size_t r = 0; r < q.size(); ++r)
     for (auto k = pc.i_start[r]; k < pc.i_start[r + 1]; ++k)
       ASSERT_EQ(pc.i[k], static_cast<std::int32_t>(r));
-  EXPECT_EQ(pc.i_start.back(), static_cast<std::int32_t>(pc.size()));
+  const std::size_t before = pc.size();
+  pc.rebuild(find_pair_candidates(q, 2e-5), q.size(), 100, 600, q.r);
+  EXPECT_LT(pc.size(), before);
+  EXPECT_GT(pc.size(), 50u);
+  expect_band_layout(pc, q, 600);
+  check(q, "after reorder and a smaller skin");
 }
 
 }  // namespace
