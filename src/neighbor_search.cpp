@@ -63,62 +63,70 @@ PairCandidates find_pair_candidates(const Particles& p, double skin) {
   const double rmax = *std::max_element(p.r.begin(), p.r.end());
   const Grid g = build_grid(p, 2.0 * rmax + skin);
 
-  // Pass 1: each particle's candidates j > i, counted and stored per block, then concatenated.
+  // Each particle's candidates j > i, stored per block, then copied to their place in the
+  // output (the blocks' offsets summed in between).
   constexpr std::int64_t kBlock = 512;
   const std::int64_t nblocks = (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock;
   std::vector<std::vector<std::int32_t>> block_j(nblocks);
   std::vector<std::vector<std::int32_t>> block_count(nblocks);
-#pragma omp parallel for schedule(dynamic, 4)
-  for (std::int64_t b = 0; b < nblocks; ++b) {
-    const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-    auto& js = block_j[b];
-    auto& counts = block_count[b];
-    counts.resize(hi - lo);
-    std::vector<std::int32_t> mine;
-    for (std::int64_t i = lo; i < hi; ++i) {
-      const double xi = p.x[i], yi = p.y[i], ri = p.r[i];
-      const int cx = g.cell_x(xi), cy = g.cell_y(yi);
-      const int gx0 = std::max(cx - 1, 0), gx1 = std::min(cx + 1, g.nx - 1);
-      const int gy0 = std::max(cy - 1, 0), gy1 = std::min(cy + 1, g.ny - 1);
-      // Room for every particle of the 3 x 3 cells: each is stored, and kept (the count
-      // advanced) only if it is a candidate. Without branches: whether j > i and whether it is
-      // near are both close to random, and mispredicted branches cost more than the tests.
-      std::size_t room = 0;
-      for (int gy = gy0; gy <= gy1; ++gy)
-        room += static_cast<std::size_t>(g.start[gy * g.nx + gx1 + 1] - g.start[gy * g.nx + gx0]);
-      if (mine.size() < room) mine.resize(room);
-      std::size_t found = 0;
-      for (int gy = gy0; gy <= gy1; ++gy) {
-        // The cells of a row are contiguous in `items`.
-        const std::int32_t k0 = g.start[gy * g.nx + gx0], k1 = g.start[gy * g.nx + gx1 + 1];
-        for (std::int32_t k = k0; k < k1; ++k) {
-          const std::int32_t j = g.items[k];
-          const double dx = p.x[j] - xi, dy = p.y[j] - yi;
-          const double cut = ri + p.r[j] + skin;
-          mine[found] = j;
-          found += static_cast<std::size_t>((j > i) & (dx * dx + dy * dy < cut * cut));
+  std::vector<std::size_t> offset(nblocks + 1, 0);
+#pragma omp parallel
+  {
+#pragma omp for schedule(dynamic, 4)
+    for (std::int64_t b = 0; b < nblocks; ++b) {
+      const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
+      auto& js = block_j[b];
+      auto& counts = block_count[b];
+      counts.resize(hi - lo);
+      js.reserve(static_cast<std::size_t>(4 * (hi - lo)));
+      std::vector<std::int32_t> mine;
+      for (std::int64_t i = lo; i < hi; ++i) {
+        const double xi = p.x[i], yi = p.y[i], ri = p.r[i];
+        const int cx = g.cell_x(xi), cy = g.cell_y(yi);
+        const int gx0 = std::max(cx - 1, 0), gx1 = std::min(cx + 1, g.nx - 1);
+        const int gy0 = std::max(cy - 1, 0), gy1 = std::min(cy + 1, g.ny - 1);
+        // Room for every particle of the 3 x 3 cells: each is stored, and kept (the count
+        // advanced) only if it is a candidate. Without branches: whether j > i and whether it
+        // is near are both close to random, and mispredicted branches cost more than the tests.
+        std::size_t room = 0;
+        for (int gy = gy0; gy <= gy1; ++gy)
+          room += static_cast<std::size_t>(g.start[gy * g.nx + gx1 + 1] - g.start[gy * g.nx + gx0]);
+        if (mine.size() < room) mine.resize(room);
+        std::size_t found = 0;
+        for (int gy = gy0; gy <= gy1; ++gy) {
+          // The cells of a row are contiguous in `items`.
+          const std::int32_t k0 = g.start[gy * g.nx + gx0], k1 = g.start[gy * g.nx + gx1 + 1];
+          for (std::int32_t k = k0; k < k1; ++k) {
+            const std::int32_t j = g.items[k];
+            const double dx = p.x[j] - xi, dy = p.y[j] - yi;
+            const double cut = ri + p.r[j] + skin;
+            mine[found] = j;
+            found += static_cast<std::size_t>((j > i) & (dx * dx + dy * dy < cut * cut));
+          }
         }
+        // A handful of entries: insertion sort.
+        for (std::size_t a = 1; a < found; ++a)
+          for (std::size_t c = a; c > 0 && mine[c - 1] > mine[c]; --c)
+            std::swap(mine[c - 1], mine[c]);
+        counts[i - lo] = static_cast<std::int32_t>(found);
+        js.insert(js.end(), mine.begin(), mine.begin() + static_cast<std::ptrdiff_t>(found));
       }
-      // A handful of entries: insertion sort.
-      for (std::size_t a = 1; a < found; ++a)
-        for (std::size_t c = a; c > 0 && mine[c - 1] > mine[c]; --c)
-          std::swap(mine[c - 1], mine[c]);
-      counts[i - lo] = static_cast<std::int32_t>(found);
-      js.insert(js.end(), mine.begin(), mine.begin() + static_cast<std::ptrdiff_t>(found));
     }
-  }
-  std::size_t total = 0;
-  for (const auto& js : block_j) total += js.size();
-  out.i.reserve(total);
-  out.j.reserve(total);
-  for (std::int64_t b = 0; b < nblocks; ++b) {
-    const std::int64_t lo = b * kBlock;
-    std::size_t k = 0;
-    for (std::size_t q = 0; q < block_count[b].size(); ++q) {
-      for (std::int32_t c = 0; c < block_count[b][q]; ++c, ++k) {
-        out.i.push_back(static_cast<std::int32_t>(lo + q));
-        out.j.push_back(block_j[b][k]);
-      }
+#pragma omp single
+    {
+      for (std::int64_t b = 0; b < nblocks; ++b) offset[b + 1] = offset[b] + block_j[b].size();
+      out.i.resize(offset[nblocks]);
+      out.j.resize(offset[nblocks]);
+    }
+#pragma omp for schedule(static)
+    for (std::int64_t b = 0; b < nblocks; ++b) {
+      const auto lo = static_cast<std::int32_t>(b * kBlock);
+      std::size_t k = offset[b];
+      std::copy(block_j[b].begin(), block_j[b].end(),
+                out.j.begin() + static_cast<std::ptrdiff_t>(k));
+      for (std::size_t q = 0; q < block_count[b].size(); ++q)
+        for (std::int32_t c = 0; c < block_count[b][q]; ++c)
+          out.i[k++] = lo + static_cast<std::int32_t>(q);
     }
   }
   return out;
