@@ -193,8 +193,6 @@ class Simulation {
   /// Step 1 (the neighbour lists) and steps 3-4 with the clock (controllers if asked, walls).
   void begin_step();
   void end_step(bool controllers);
-  PairKernelData pass_base_;
-  std::int64_t pass_nbands_ = 0;
   void finish_band(std::size_t band, BandSums& s);
   /// Sets cuts_ for this pass: thread t sweeps bands [cuts_[t], cuts_[t + 1]).
   void split_bands(std::int64_t nbands, int threads);
@@ -245,6 +243,8 @@ class Simulation {
   /// Per thread (one cache line each): the last fused pass in which it has evaluated its top band.
   std::vector<std::int64_t> run_done_;
   std::int64_t pass_ = 0;           ///< fused passes so far
+  PairKernelData pass_base_;        ///< the contact loop's arrays for this pass
+  std::int64_t pass_nbands_ = 0;    ///< bands in this pass
   std::vector<double> busy_;        ///< per thread (one cache line each), see thread_busy()
   std::vector<std::int64_t> cuts_;  ///< the runs of bands of the threads (see split_bands)
   std::vector<double> run_work_;    ///< per thread (one cache line each): seconds of the last pass
