@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <stdexcept>
 
 namespace gs {
 namespace {
@@ -106,8 +107,10 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   if (!ok) {
     // Not the layout this engine writes (another band size, say): the (i, j) order first.
     restore_order(num_particles);
-    merge_history(0, i.size(), 0, static_cast<std::int32_t>(std::max<std::int64_t>(n, 1)), cand, 0,
-                  m, hfs.data(), hmom.data(), hfn.data());
+    if (!merge_history(0, i.size(), 0, static_cast<std::int32_t>(std::max<std::int64_t>(n, 1)),
+                       cand, 0, m, hfs.data(), hmom.data(), hfn.data()))
+      throw std::logic_error(
+          "contact list: a pair twice, or a particle index out of range (corrupt checkpoint?)");
   }
 #pragma omp parallel for schedule(static) if (m > 4096)
   for (std::int64_t b = 0; b < nbands; ++b) {

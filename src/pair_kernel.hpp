@@ -53,7 +53,7 @@ struct PairEnergy {
 };
 
 /// Writes the records (x, y, r, 0, v_x, v_y, omega, 0) of particles [lo, hi) into rec (8 doubles
-/// per particle, 64-byte aligned, lo a multiple of 8).
+/// per particle, 64-byte aligned, so that every record is a cache line; any lo).
 void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
                            const double* vx, const double* vy, const double* w, std::int64_t lo,
                            std::int64_t hi);

@@ -637,12 +637,8 @@ void Simulation::sweep_run(int t, int nt) {
   if (t > 0) {
     const Clock::time_point w0 = Clock::now();
     std::atomic_ref<std::int64_t> prev(run_done_[kLine * (t - 1)]);
-    for (int spin = 0; prev.load(std::memory_order_acquire) < pass; ++spin) {
-      if (spin < SpinBarrier::kSpins)
-        spin_pause();
-      else
-        std::this_thread::yield();
-    }
+    for (int spins = 0; prev.load(std::memory_order_acquire) < pass;)
+      spin_or_yield(spins, SpinBarrier::kSpins);
     waited = std::chrono::duration<double>(Clock::now() - w0).count();
   }
   finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
@@ -683,7 +679,8 @@ std::vector<double> Simulation::thread_busy() const {
 }
 
 bool Simulation::fused() const {
-  return params_.fused_step && !bb_.dashpots && !bw_.dashpots;
+  // Without particles there are no bands to sweep: the three passes do nothing as well.
+  return params_.fused_step && !bb_.dashpots && !bw_.dashpots && !p_.x.empty();
 }
 
 void Simulation::begin_step() {

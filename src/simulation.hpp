@@ -22,7 +22,8 @@
 // step (sums, wall resultants, controllers) run on the master between two spinning barriers.
 // With dashpots (or `fused_step` off) step 2 is done as three passes over all particles instead
 // (contacts, walls, integration): the same trajectory bit for bit, the energy sums grouped
-// differently.
+// differently (provided the controllers read only the walls: there they run before the particles
+// move, in the fused step after).
 #include <array>
 #include <cstdint>
 #include <functional>

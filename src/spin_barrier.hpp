@@ -15,6 +15,17 @@ inline void spin_pause() {
 #endif
 }
 
+/// One turn of a wait loop that has already turned `spins` times: the pause hint for the first
+/// `limit` turns, then a yield of the processor (the count stops at the limit).
+inline void spin_or_yield(int& spins, int limit) {
+  if (spins < limit) {
+    ++spins;
+    spin_pause();
+  } else {
+    std::this_thread::yield();
+  }
+}
+
 class SpinBarrier {
  public:
   explicit SpinBarrier(int threads) : threads_(threads) {}
@@ -32,12 +43,8 @@ class SpinBarrier {
       round_.store(round + 1, std::memory_order_release);
       return;
     }
-    for (int spin = 0; round_.load(std::memory_order_acquire) == round; ++spin) {
-      if (spin < kSpins)
-        spin_pause();
-      else
-        std::this_thread::yield();
-    }
+    for (int spins = 0; round_.load(std::memory_order_acquire) == round;)
+      spin_or_yield(spins, kSpins);
   }
 
   /// Spins before each yield (about 20-100 microseconds).

@@ -111,6 +111,27 @@ TEST(Determinism, SameBitsForTwoRunsInARow) {
   EXPECT_EQ(sheared_hash(2, steps), sheared_hash(2, steps));
 }
 
+// An empty box (no particles yet) steps like any other: the walls move, nothing else happens,
+// on one thread and on several (the band pass has no bands to sweep there).
+TEST(Engine, StepsWithoutParticles) {
+  for (const int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    Wall w;
+    w.name = "platen";
+    w.a = {0.0, 0.01};
+    w.b = {0.02, 0.01};
+    w.velocity = {0.0, -0.5};
+    Simulation sim(EngineParams{}, Particles{}, {w});
+    sim.set_time_step(1e-6);
+    sim.run(10);
+    sim.step();
+    EXPECT_EQ(sim.step_count(), 11) << threads << " threads";
+    EXPECT_NEAR(sim.walls()[0].a.y, 0.01 - 11 * 0.5e-6, 1e-15) << threads << " threads";
+    EXPECT_EQ(sim.walls()[0].force.y, 0.0);
+    EXPECT_EQ(sim.energy().work(), 0.0);
+  }
+}
+
 TEST(NeighborLists, NoTouchingPairOrWallContactIsEverMissing) {
   // The Verlet criteria (half the skin for pairs, particle + wall travel for the wall list) must
   // keep every touching pair and every touching ball-wall contact in the lists: checked against a
