@@ -14,12 +14,14 @@ std::vector<T> permuted(const std::vector<T>& v, const std::vector<std::size_t>&
   return out;
 }
 
-}  // namespace
-
-namespace {
-
 inline std::int64_t pair_key(std::int32_t i, std::int32_t j) {
   return (static_cast<std::int64_t>(i) << 32) | static_cast<std::uint32_t>(j);
+}
+
+/// The rolling radius R_i R_j / (R_i + R_j) of a pair and 1 / rbar^2.
+inline void rolling_radius(double ri, double rj, double& rbar, double& inv_rbar2) {
+  rbar = ri * rj / (ri + rj);
+  inv_rbar2 = 1.0 / (rbar * rbar);
 }
 
 }  // namespace
@@ -135,9 +137,7 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
     }
     // The divisions in a loop of their own, which overlaps them.
     for (std::size_t q = k_lo; q < k_hi; ++q) {
-      const double ri = r[ni[q]], rj = r[nj[q]];
-      nrbar[q] = ri * rj / (ri + rj);
-      ninv[q] = 1.0 / (nrbar[q] * nrbar[q]);
+      rolling_radius(r[ni[q]], r[nj[q]], nrbar[q], ninv[q]);
     }
     // The band index: contacts with i == p begin where those of p - 1 end (counted in
     // candidate order; the band's boundaries are kept by the partition).
@@ -207,8 +207,7 @@ void PairContacts::update_radii(const std::vector<double>& r) {
   rbar.resize(i.size());
   inv_rbar2.resize(i.size());
   for (std::size_t k = 0; k < i.size(); ++k) {
-    rbar[k] = r[i[k]] * r[j[k]] / (r[i[k]] + r[j[k]]);
-    inv_rbar2[k] = 1.0 / (rbar[k] * rbar[k]);
+    rolling_radius(r[i[k]], r[j[k]], rbar[k], inv_rbar2[k]);
   }
 }
 

@@ -748,17 +748,7 @@ void Simulation::run(std::int64_t steps) {
     // parts of each step run on the master thread between two barriers. The same work in the
     // same order as step(): the same bits, without a fork and a join per step.
     begin_step();
-    const int threads = prepare_pass(max_threads);
-    if (threads < 2) {
-      const auto t1 = std::chrono::steady_clock::now();
-      sweep_run(0, 1);
-      close_pass(1);
-      if (timers_on_)
-        timers_[4] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-      end_step(true);
-      ++done;
-      continue;
-    }
+    const int threads = prepare_pass(max_threads);  // 1 when there is a single band
     bool more = true;
     int team = threads;
     SpinBarrier barrier(threads);
