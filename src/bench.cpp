@@ -12,10 +12,9 @@
 
 #include <fmt/format.h>
 
-#include "h5file.hpp"
-#include "progress.hpp"
+#include "case_config.hpp"
+#include "direct_shear.hpp"
 #include "shear_box.hpp"
-#include "specimen.hpp"
 #include "version.hpp"
 
 #ifndef GRANSHEAR_SOURCE_DIR
@@ -30,19 +29,20 @@ constexpr double kStress = 150e3;      // [Pa]
 constexpr double kShearSpeed = 0.005;  // [m/s]
 constexpr std::uint64_t kSeed = 20261213;
 
-EngineParams bench_engine() {
-  EngineParams e;
-  e.contact.ball_ball.rolling_friction = 0.3;
-  e.local_damping = 0.7;
-  return e;
-}
-
-SpecimenParams bench_specimen() {
-  SpecimenParams sp;
-  sp.gradation.diameter_mm = {0.175, 0.35};
-  sp.gradation.passing_pct = {0.0, 100.0};
-  sp.seed = kSeed;
-  return sp;
+/// The standard workload as a case: the fine sand (0.175-0.35 mm, uniform by mass) in the paper's
+/// box, consolidated by the case stages with fixed side walls and mu_r 0.3 throughout (the first
+/// protocol: a dense packing that keeps much of the expansion's stress, so that the timed steps
+/// carry many contacts), then sheared as a case shears.
+CaseConfig bench_case() {
+  const nlohmann::json j = {
+      {"name", "bench"},
+      {"sample",
+       {{"name", "bench-fine"}, {"gradation_mm", {{0.175, 0.0}, {0.35, 100.0}}}, {"seed", kSeed}}},
+      {"contact", {{"ball_ball", {{"rolling_friction", 0.3}}}}},
+      {"normal_stress", kStress},
+      {"consolidation", {{"lateral", "fixed"}, {"rolling_friction", "case"}}},
+      {"timestep", {{"safety", kSafety}}}};
+  return parse_case(j, "(dem bench)");
 }
 
 std::string exe_dir() {
@@ -51,97 +51,26 @@ std::string exe_dir() {
   return ec ? std::string(".") : p.parent_path().string();
 }
 
-struct Packing {
-  Particles p;
-  double platen_y = 0;
-};
-
-void save_packing(const std::string& path, const Simulation& sim) {
-  const std::string tmp = path + ".tmp";
-  {
-    H5File f(tmp, 'w');
-    const Particles& p = sim.particles();
-    f.write("/id", p.id);
-    f.write("/x", p.x);
-    f.write("/y", p.y);
-    f.write("/r", p.r);
-    f.write("/vx", p.vx);
-    f.write("/vy", p.vy);
-    f.write("/w", p.w);
-    f.attr("/", "platen_y", sim.walls()[kTopPlaten].a.y);
-  }
-  std::filesystem::rename(tmp, path);
-}
-
-Packing load_packing(const std::string& path) {
-  H5File f(path, 'r');
-  Packing k;
-  k.p.id = f.read_int64("/id");
-  k.p.x = f.read_doubles("/x");
-  k.p.y = f.read_doubles("/y");
-  k.p.r = f.read_doubles("/r");
-  k.p.vx = f.read_doubles("/vx");
-  k.p.vy = f.read_doubles("/vy");
-  k.p.w = f.read_doubles("/w");
-  const std::size_t n = k.p.x.size();
-  k.p.theta.assign(n, 0.0);
-  for (auto* v : {&k.p.inv_m, &k.p.inv_i, &k.p.fx, &k.p.fy, &k.p.t}) v->assign(n, 0.0);
-  k.platen_y = f.attr_double("/", "platen_y");
-  return k;
-}
-
-Packing prepare(const std::string& path) {
-  fmt::print(stderr, "bench: preparing the packing once (cached in {})\n", path);
-  Progress prog(true, 10.0);
-  SpecimenReport rep;
-  const ShearBoxGeometry box;
-  Particles p = generate_specimen(bench_specimen(), box, bench_engine(), rep,
-                                  [&](const std::string& st, double fr, const Simulation& s) {
-                                    prog.update(st, fr, s.step_count());
-                                  });
-  Simulation sim(bench_engine(), std::move(p), make_shear_box(box));
-  sim.set_time_step(kSafety * sim.critical_time_step());
-  PlatenServo servo;
-  servo.target_force = kStress * box.length;
-  sim.add_controller(servo);
-  // Consolidate as a case does (case_config.hpp defaults): stress within 1 % and unbalanced-force
-  // ratio below 1e-3 at three checks in a row, after at least 20,000 steps, and the platen
-  // settled (below 1 mm/s), so that the timed shear starts from rest.
-  int passed = 0;
-  for (int chunk = 1; chunk <= 3000; ++chunk) {
-    sim.run(1000);
-    const double err = std::fabs(sim.walls()[kTopPlaten].force.y / servo.target_force - 1.0);
-    const double ratio = sim.unbalanced_force_ratio();
-    const double vp = std::fabs(sim.walls()[kTopPlaten].velocity.y);
-    passed = (err < 0.01 && ratio < 1e-3 && vp < 1e-3) ? passed + 1 : 0;
-    prog.update("consolidate", chunk / 3000.0, sim.step_count(),
-                fmt::format("stress err {:.3f} ratio {:.2e}", err, ratio));
-    if (chunk >= 20 && passed >= 3) break;
-  }
-  prog.finish(fmt::format("bench: packing of {} disks ready", sim.particles().size()));
-  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
-  save_packing(path, sim);
-  return load_packing(path);
-}
-
 }  // namespace
 
 int run_bench(const BenchOptions& opt) {
   const std::string cache_dir = opt.cache_dir.empty() ? exe_dir() + "/bench-cache" : opt.cache_dir;
-  const std::string cache = fmt::format("{}/fine-n015-seed{}-v2.h5", cache_dir, kSeed);
-  Packing pk = std::filesystem::exists(cache) ? load_packing(cache) : prepare(cache);
+  const CaseConfig bc = bench_case();
+  // Prepared once through the case stages, then kept in the stage cache.
+  std::unique_ptr<Simulation> packed = consolidated_specimen(bc, cache_dir, true);
 
   omp_set_num_threads(opt.threads);
-  ShearBoxGeometry box;
-  std::vector<Wall> walls = make_shear_box(box);
-  walls[kTopPlaten].a.y = walls[kTopPlaten].b.y = pk.platen_y;
-  EngineParams engine = bench_engine();
+  EngineParams engine = bc.engine;
   if (opt.skin_fraction >= 0.0) engine.skin_fraction = opt.skin_fraction;
   engine.fused_step = !opt.phased;
-  Simulation sim(engine, std::move(pk.p), walls);
+  // A fresh engine on the packed disks and walls (contact history starts anew, as it always has
+  // for the benchmark), so that skin and stepping options apply.
+  Simulation sim(engine, packed->particles(), packed->walls());
+  packed.reset();
+  for (Wall& w : sim.walls()) w.velocity = {0.0, 0.0};
   sim.set_time_step(kSafety * sim.critical_time_step());
   PlatenServo servo;
-  servo.target_force = kStress * box.length;
+  servo.target_force = kStress * box_length(sim.walls());
   sim.add_controller(servo);
   set_upper_box_velocity(sim.walls(), kShearSpeed);
   sim.run(opt.warmup);

@@ -131,6 +131,20 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
   if (root.has("consolidation")) {
     JsonNode p = root.child("consolidation");
     ConsolidationParams& k = c.consolidation;
+    const std::string lateral = p.choice("lateral", {"servo", "fixed"}, "servo");
+    k.lateral = lateral == "fixed" ? LateralMode::fixed : LateralMode::servo;
+    if (p.has("lateral_stress"))
+      k.lateral_stress =
+          require_positive(p, "lateral_stress", p.number_or("lateral_stress", k.lateral_stress));
+    if (p.has("rolling_friction")) {
+      JsonNode r = p.child("rolling_friction");
+      if (r.is_string()) {
+        if (r.as_string() != "case") r.fail("expected a number >= 0 or \"case\"");
+        k.rolling_from_case = true;
+      } else {
+        k.rolling_friction = require_non_negative(p, "rolling_friction", r.as_number());
+      }
+    }
     k.stress_tolerance = require_positive(p, "stress_tolerance",
                                           p.number_or("stress_tolerance", k.stress_tolerance));
     k.equilibrium_ratio = require_positive(p, "equilibrium_ratio",
@@ -149,6 +163,11 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
     if (!(c.servo_gain > 0.0 && c.servo_gain <= 1.0)) p.child("gain").fail("must be in (0, 1]");
     c.servo_max_speed =
         require_positive(p, "max_speed", p.number_or("max_speed", c.servo_max_speed));
+    c.lateral_gain = p.number_or("lateral_gain", c.lateral_gain);
+    if (!(c.lateral_gain > 0.0 && c.lateral_gain <= 1.0))
+      p.child("lateral_gain").fail("must be in (0, 1]");
+    c.lateral_max_speed = require_positive(p, "lateral_max_speed",
+                                           p.number_or("lateral_max_speed", c.lateral_max_speed));
     p.finish();
   }
   if (root.has("timestep")) {
@@ -176,6 +195,15 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
   }
   root.finish();
   return c;
+}
+
+double lateral_stress_target(const CaseConfig& c) {
+  return c.consolidation.lateral_stress > 0.0 ? c.consolidation.lateral_stress : c.normal_stress;
+}
+
+double consolidation_rolling(const CaseConfig& c) {
+  return c.consolidation.rolling_from_case ? c.engine.contact.ball_ball.rolling_friction
+                                           : c.consolidation.rolling_friction;
 }
 
 CaseConfig load_case(const std::string& path) {
@@ -213,13 +241,22 @@ nlohmann::json case_to_json(const CaseConfig& c) {
             {"equilibrium_ratio", sp.equilibrium_ratio},
             {"max_equilibrium_steps", sp.max_equilibrium_steps}}},
           {"consolidation",
-           {{"stress_tolerance", c.consolidation.stress_tolerance},
+           {{"lateral", c.consolidation.lateral == LateralMode::fixed ? "fixed" : "servo"},
+            {"lateral_stress", lateral_stress_target(c)},
+            {"rolling_friction", c.consolidation.rolling_from_case
+                                     ? nlohmann::json("case")
+                                     : nlohmann::json(c.consolidation.rolling_friction)},
+            {"stress_tolerance", c.consolidation.stress_tolerance},
             {"equilibrium_ratio", c.consolidation.equilibrium_ratio},
             {"check_interval", c.consolidation.check_interval},
             {"min_steps", c.consolidation.min_steps},
             {"max_steps", c.consolidation.max_steps},
             {"consecutive_checks", c.consolidation.consecutive_checks}}},
-          {"servo", {{"gain", c.servo_gain}, {"max_speed", c.servo_max_speed}}},
+          {"servo",
+           {{"gain", c.servo_gain},
+            {"max_speed", c.servo_max_speed},
+            {"lateral_gain", c.lateral_gain},
+            {"lateral_max_speed", c.lateral_max_speed}}},
           {"timestep", {{"safety", c.timestep_safety}}},
           {"max_particle_speed", c.max_particle_speed},
           {"output",

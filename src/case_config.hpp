@@ -13,7 +13,19 @@
 
 namespace gs {
 
+/// How the side walls behave while the specimen is consolidated (SPEC section 6).
+enum class LateralMode {
+  servo,  ///< both side groups servo-controlled to lateral_stress (the paper's protocol)
+  fixed   ///< the side walls stay where the specimen was generated (the first protocol)
+};
+
 struct ConsolidationParams {
+  LateralMode lateral = LateralMode::servo;
+  double lateral_stress = -1.0;  ///< sigma_h target of the side walls [Pa]; < 0: normal_stress
+  /// Ball-ball rolling coefficient while consolidating [-]; the case's own value from the first
+  /// step of shear. Ignored when rolling_from_case.
+  double rolling_friction = 0.0;
+  bool rolling_from_case = false;      ///< "case": the case's ball-ball rolling coefficient
   double stress_tolerance = 0.01;      ///< |sigma / sigma_target - 1| to end the stage [-]
   double equilibrium_ratio = 1e-3;     ///< unbalanced-force ratio to end the stage [-]
   std::int64_t check_interval = 1000;  ///< steps between checks
@@ -40,12 +52,19 @@ struct CaseConfig {
   double shear_speed = 0.005;         ///< upper box speed [m/s]
   double shear_displacement = 0.002;  ///< end of the test [m]
   ConsolidationParams consolidation{};
-  double servo_gain = 0.8;          ///< alpha_s [-]
+  double servo_gain = 0.8;          ///< alpha_s of the platen [-]
   double servo_max_speed = 0.05;    ///< platen speed cap [m/s]
+  double lateral_gain = 0.8;        ///< alpha_s of the side walls (servo confinement) [-]
+  double lateral_max_speed = 0.05;  ///< side wall speed cap [m/s]
   double timestep_safety = 0.3;     ///< dt = safety * critical step [-]
   double max_particle_speed = 1.0;  ///< any faster particle means an unphysical state [m/s]
   OutputParams output{};
 };
+
+/// The side walls' target stress of the confinement [Pa] (lateral_stress, else normal_stress).
+double lateral_stress_target(const CaseConfig& c);
+/// The ball-ball rolling coefficient while consolidating [-].
+double consolidation_rolling(const CaseConfig& c);
 
 CaseConfig load_case(const std::string& path);
 /// `doc` is the case object; `file` names it in messages and anchors relative paths.

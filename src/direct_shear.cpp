@@ -2,25 +2,22 @@
 
 #include <omp.h>
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <numbers>
 
 #include <fmt/format.h>
 
-#include "checkpoint.hpp"
 #include "json_input.hpp"
 #include "measurements.hpp"
-#include "progress.hpp"
 #include "provenance.hpp"
 #include "shear_box.hpp"
 #include "snapshot.hpp"
+#include "specimen.hpp"
 #include "version.hpp"
 
 namespace gs {
@@ -29,74 +26,49 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-/// A CSV file written row by row; closing checks for write errors (full disk). Opened with
-/// `resume_size` >= 0, an existing file is cut back to that many bytes and appended to.
-struct Csv {
-  std::FILE* f = nullptr;
-  std::string path;
-  Csv(const std::string& p, const std::string& header, std::int64_t resume_size = -1) : path(p) {
-    if (resume_size >= 0) {
-      std::error_code ec;
-      fs::resize_file(p, static_cast<std::uintmax_t>(resume_size), ec);
-      if (ec) throw std::runtime_error(p + ": cannot resume: " + ec.message());
-      f = std::fopen(p.c_str(), "a");
-    } else {
-      f = std::fopen(p.c_str(), "w");
-      if (f) std::fputs(header.c_str(), f);
-    }
-    if (!f) throw std::runtime_error(p + ": cannot write");
-  }
-  std::int64_t size() {
-    if (std::fflush(f) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
-    return static_cast<std::int64_t>(std::ftell(f));
-  }
-  ~Csv() {
-    if (f) std::fclose(f);
-  }
-  Csv(const Csv&) = delete;
-  Csv& operator=(const Csv&) = delete;
-  void close() {
-    if (f && std::fclose(f) != 0) throw std::runtime_error(path + ": write failed (disk full?)");
-    f = nullptr;
-  }
-};
-
-struct Geometry {
-  double length, shear_plane;
-};
-
 double platen_height(const Simulation& sim) {
-  return sim.walls()[kTopPlaten].a.y;
-}
-double shear_displacement(const Simulation& sim) {
-  return sim.walls()[kUpperLeft].a.x;
+  return specimen_height(sim.walls());
 }
 
-/// Throws UnphysicalState with a diagnostic if the state is not physical.
-void check_state(const Simulation& sim, const CaseConfig& c, const std::string& stage) {
+/// Throws UnphysicalState with a diagnostic if the state is not physical: non-finite, faster
+/// than max_particle_speed (unless `speed` is false: the radius expansion makes fast rattlers),
+/// or outside the box as the walls stand.
+void check_state(const Simulation& sim, const CaseConfig& c, const std::string& stage,
+                 bool speed = true) {
   const Particles& p = sim.particles();
-  const double u = shear_displacement(sim);
-  const double top = sim.walls()[kUpperLeft].b.y;
-  const double ext = c.box.extension_length;
+  const std::vector<Wall>& w = sim.walls();
+  const double u = upper_box_offset(w);
+  const double x_lo = w[kLowerLeft].a.x - c.box.extension_length;
+  const double x_hi = w[kLowerRight].a.x + c.box.extension_length + std::max(0.0, u);
+  const double top = w[kUpperLeft].b.y;
   for (std::size_t k = 0; k < p.size(); ++k) {
     const double v = std::hypot(p.vx[k], p.vy[k]);
     if (!std::isfinite(p.x[k]) || !std::isfinite(p.y[k]) || !std::isfinite(v))
       throw UnphysicalState(fmt::format("{}: particle {} has a non-finite state (t = {:.6g} s)",
                                         stage, p.id[k], sim.time()));
-    if (v > c.max_particle_speed)
+    if (speed && v > c.max_particle_speed)
       throw UnphysicalState(
           fmt::format("{}: particle {} moves at {:.3g} m/s > max_particle_speed {:.3g} m/s "
                       "(t = {:.6g} s): the time step may be too large",
                       stage, p.id[k], v, c.max_particle_speed, sim.time()));
-    if (p.x[k] < -ext || p.x[k] > c.box.length + ext + u || p.y[k] < -p.r[k] || p.y[k] > top)
+    if (p.x[k] < x_lo || p.x[k] > x_hi || p.y[k] < -p.r[k] || p.y[k] > top)
       throw UnphysicalState(
           fmt::format("{}: particle {} escaped the box at ({:.6g}, {:.6g}) m (t = {:.6g} s)", stage,
                       p.id[k], p.x[k], p.y[k], sim.time()));
   }
+}
+
+/// Solid area of the disks, summed in id order: the engine's storage order depends on when the
+/// run was last resumed (it reorders every few neighbour builds), and the sum must not.
+double solid_area(const Simulation& sim) {
+  double solid = 0.0;
+  for (const std::int32_t q : sim.index_by_id())
+    if (q >= 0) solid += std::numbers::pi * sim.particles().r[q] * sim.particles().r[q];
+  return solid;
+}
+
+double box_porosity(const Simulation& sim, double solid) {
+  return 1.0 - solid / (box_length(sim.walls()) * platen_height(sim));
 }
 
 nlohmann::json fabric_json(const Fabric& f) {
@@ -108,36 +80,44 @@ nlohmann::json fabric_json(const Fabric& f) {
           {"phi", {f.phi_xx, f.phi_xy, f.phi_yy}}};
 }
 
-/// Circles, profile, map and band porosity of one state, appended to the stage CSV files.
-nlohmann::json write_field_measurements(const Simulation& sim, const CaseConfig& c,
-                                        const std::string& stage, Csv& circles, Csv& profile,
-                                        Csv& map) {
-  const double u = shear_displacement(sim), h = platen_height(sim), L = c.box.length;
-  // The region both halves of the box cover: x in [u, L].
-  const double x0 = u, x1 = L;
-  const auto grid = circle_grid(x0, 0.0, x1, h, c.output.circle_rows, c.output.circle_cols);
+/// Circles, profile, map and band porosity of one state (rows of the CSV streams with `label`),
+/// over the region both halves of the box cover: x from the lower-left wall + u to the
+/// lower-right wall, y from the bottom to the platen.
+nlohmann::json write_field_measurements(CaseRun& run, const CaseConfig& c,
+                                        const std::string& label) {
+  const Simulation& sim = *run.sim;
+  const std::vector<Wall>& w = sim.walls();
+  const double x_left = w[kLowerLeft].a.x;
+  const double x0 = x_left + upper_box_offset(w), x1 = w[kLowerRight].a.x;
+  const double y0 = w[kBottom].a.y, h = platen_height(sim), y1 = y0 + h;
+  const auto grid = circle_grid(x0, y0, x1, y1, c.output.circle_rows, c.output.circle_cols);
   const auto meas = measure_circles(sim, grid);
-  for (std::size_t k = 0; k < meas.size(); ++k) {
-    const auto& m = meas[k];
-    fmt::print(circles.f, "{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.5f},{:.5f},{:.5f},{}\n", stage,
-               k / c.output.circle_cols, k % c.output.circle_cols, 1e3 * m.circle.center.x,
-               1e3 * m.circle.center.y, 1e3 * m.circle.radius, m.porosity, m.coordination,
-               m.fabric.fraction_100_160, m.fabric.anisotropy, m.fabric.contacts);
-  }
-  const auto prof = porosity_profile(sim, x0, x1, 0.0, h, c.output.profile_bins);
-  for (std::size_t k = 0; k < prof.size(); ++k)
-    fmt::print(profile.f, "{},{:.6f},{:.6f}\n", stage,
-               1e3 * h * (static_cast<double>(k) + 0.5) / static_cast<double>(prof.size()),
-               prof[k]);
+  if (std::FILE* f = run.stream("circles.csv",
+                                "stage,row,col,x_mm,y_mm,radius_mm,porosity,coordination,fabric_"
+                                "100_160,anisotropy,contacts\n"))
+    for (std::size_t k = 0; k < meas.size(); ++k) {
+      const auto& m = meas[k];
+      fmt::print(f, "{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.5f},{:.5f},{:.5f},{}\n", label,
+                 k / c.output.circle_cols, k % c.output.circle_cols, 1e3 * m.circle.center.x,
+                 1e3 * m.circle.center.y, 1e3 * m.circle.radius, m.porosity, m.coordination,
+                 m.fabric.fraction_100_160, m.fabric.anisotropy, m.fabric.contacts);
+    }
+  const auto prof = porosity_profile(sim, x0, x1, y0, y1, c.output.profile_bins);
+  if (std::FILE* f = run.stream("porosity_profile.csv", "stage,y_mm,porosity\n"))
+    for (std::size_t k = 0; k < prof.size(); ++k)
+      fmt::print(f, "{},{:.6f},{:.6f}\n", label,
+                 1e3 * (y0 + h * (static_cast<double>(k) + 0.5) / static_cast<double>(prof.size())),
+                 prof[k]);
   const int nx = c.output.map_nx, ny = c.output.map_ny;
-  const auto pm = porosity_map(sim, x0, 0.0, x1, h, nx, ny);
-  for (int iy = 0; iy < ny; ++iy)
-    for (int ix = 0; ix < nx; ++ix)
-      fmt::print(map.f, "{},{},{},{:.6f},{:.6f},{:.6f}\n", stage, ix, iy,
-                 1e3 * (x0 + (x1 - x0) * (ix + 0.5) / nx), 1e3 * h * (iy + 0.5) / ny,
-                 pm[iy * nx + ix]);
+  const auto pm = porosity_map(sim, x0, y0, x1, y1, nx, ny);
+  if (std::FILE* f = run.stream("porosity_map.csv", "stage,ix,iy,x_mm,y_mm,porosity\n"))
+    for (int iy = 0; iy < ny; ++iy)
+      for (int ix = 0; ix < nx; ++ix)
+        fmt::print(f, "{},{},{},{:.6f},{:.6f},{:.6f}\n", label, ix, iy,
+                   1e3 * (x0 + (x1 - x0) * (ix + 0.5) / nx), 1e3 * (y0 + h * (iy + 0.5) / ny),
+                   pm[iy * nx + ix]);
   const double yc = c.box.shear_plane_fraction * c.box.height;
-  const BandPorosity band = band_porosity(sim, x0, x1, 0.0, h, yc, c.output.shear_band_half_width);
+  const BandPorosity band = band_porosity(sim, x0, x1, y0, y1, yc, c.output.shear_band_half_width);
   const Coordination z = coordination(sim);
   return {{"porosity_shear_band", band.inside},
           {"porosity_outside_band", band.outside},
@@ -145,170 +125,392 @@ nlohmann::json write_field_measurements(const Simulation& sim, const CaseConfig&
           {"coordination_mech", z.z_mech},
           {"rattlers", z.rattlers},
           {"fabric", fabric_json(contact_fabric(sim))},
-          {"region_mm", {1e3 * x0, 0.0, 1e3 * x1, 1e3 * h}}};
+          {"region_mm", {1e3 * x0, 1e3 * y0, 1e3 * x1, 1e3 * y1}}};
 }
 
-/// Hash of a JSON document (FNV-1a of its canonical dump): identifies a configuration.
-std::string config_hash(const nlohmann::json& j) {
-  const std::string s = j.dump();
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char ch : s) {
-    h ^= ch;
-    h *= 1099511628211ull;
+void snapshot(CaseRun& run, const std::string& name, const std::map<std::string, double>& extra) {
+  if (run.has_outputs()) write_snapshot((run.dir() / name).string(), *run.sim, name, extra);
+}
+
+/// The case's contact model with the ball-ball rolling coefficient replaced.
+ContactModel with_rolling(const CaseConfig& c, double mu_r) {
+  ContactModel m = c.engine.contact;
+  m.ball_ball.rolling_friction = mu_r;
+  return m;
+}
+
+// --- prepare ---------------------------------------------------------------------------------
+
+class PrepareStage final : public Stage {
+ public:
+  explicit PrepareStage(const CaseConfig& c) : c_(c), prep_(c.specimen, c.box) {}
+  std::string name() const override { return "prepare"; }
+  nlohmann::json cache_inputs() const override {
+    // What fixes the specimen (friction and rolling are replaced by the preparation's).
+    nlohmann::json j = case_to_json(c_);
+    nlohmann::json k = {{"algorithm", "radius-expansion-2"},
+                        {"sample", j["sample"]},
+                        {"box", j["box"]},
+                        {"preparation", j["preparation"]},
+                        {"density", j["density"]},
+                        {"contact", j["contact"]},
+                        {"local_damping", j["local_damping"]},
+                        {"mass_scale", j["mass_scale"]},
+                        {"skin_fraction", j["skin_fraction"]},
+                        {"timestep", j["timestep"]}};
+    k["contact"]["ball_ball"].erase("friction");
+    k["contact"]["ball_ball"].erase("rolling_friction");
+    k["contact"]["ball_wall"].erase("rolling_friction");
+    return k;
   }
-  return fmt::format("{:016x}", h);
-}
+  void begin(CaseRun& run) override { run.sim = prep_.place(c_.engine); }
+  void enter(CaseRun& run) override {
+    run.sim->set_contact_model(prep_.engine(c_.engine).contact);
+    run.sim->clear_controllers();
+    BoxControl{}.enter(run.sim->walls());  // every wall stands still
+  }
+  bool advance(CaseRun& run) override { return prep_.advance(*run.sim); }
+  double fraction(const CaseRun&) const override { return prep_.fraction(); }
+  std::string detail(const CaseRun&) const override { return prep_.detail(); }
+  void end(CaseRun& run) override { run.records["prepare"] = prep_.report().to_json(); }
+  nlohmann::json save() const override { return prep_.save(); }
+  void restore(const nlohmann::json& j) override { prep_.restore(j); }
+  void check(const CaseRun& run) const override { check_state(*run.sim, c_, "prepare", false); }
 
-/// The part of a case that fixes its specimen (cache key).
-nlohmann::json specimen_key(const CaseConfig& c) {
-  nlohmann::json j = case_to_json(c);
-  nlohmann::json k;
-  k["algorithm"] = "radius-expansion-1";
-  k["engine"] = kVersion;
-  k["sample"] = j["sample"];
-  k["box"] = j["box"];
-  k["preparation"] = j["preparation"];
-  k["density"] = j["density"];
-  k["contact"] = j["contact"];  // stiffnesses (friction and rolling are replaced in preparation)
-  k["local_damping"] = j["local_damping"];
-  k["mass_scale"] = j["mass_scale"];
-  k["skin_fraction"] = j["skin_fraction"];
-  k["timestep"] = j["timestep"];
-  k["contact"]["ball_ball"].erase("friction");
-  k["contact"]["ball_ball"].erase("rolling_friction");
-  k["contact"]["ball_wall"].erase("rolling_friction");
-  return k;
-}
-
-/// Everything of a case run that is not in the engine state: saved in checkpoints.
-struct RunState {
-  std::string stage = "prepare";  ///< prepare, consolidate, shear, done
-  // consolidate
-  std::int64_t cons_steps = 0;
-  std::int64_t cons_passed = 0;
-  // shear
-  std::int64_t shear_step = 0;
-  double y0 = 0, peak = -1e300, peak_u = 0, min_dy = 0, err_sum = 0;
-  std::int64_t rows = 0;
-  // outputs
-  std::int64_t ts_size = -1, circles_size = -1, profile_size = -1, map_size = -1;
-  nlohmann::json stages = nlohmann::json::object();
-  nlohmann::json consolidated = nlohmann::json::object();
-  double wall_seconds = 0;  ///< accumulated over all sessions of this case
-  std::int64_t sessions = 0;
-  bool specimen_from_cache = false;  ///< only for the timing record (not saved: informative)
+ private:
+  const CaseConfig& c_;
+  SpecimenPreparation prep_;
 };
 
-void save_checkpoint(const fs::path& dir, const std::string& hash, const RunState& st,
-                     const Simulation& sim) {
-  const fs::path path = dir / "checkpoint.h5", tmp = dir / "checkpoint.h5.tmp";
-  try {
-    H5File f(tmp.string(), 'w');
-    f.attr("/", "config_hash", hash);
-    f.attr("/", "stage", st.stage);
-    f.write("/run_int", std::vector<std::int64_t>{st.cons_steps, st.cons_passed, st.shear_step,
-                                                  st.rows, st.ts_size, st.circles_size,
-                                                  st.profile_size, st.map_size, st.sessions});
-    f.write("/run_double",
-            std::vector<double>{st.y0, st.peak, st.peak_u, st.min_dy, st.err_sum, st.wall_seconds});
-    f.attr("/", "stages", st.stages.dump());
-    f.attr("/", "consolidated", st.consolidated.dump());
-    save_simulation(f, "/state", sim);
-    f.flush();
-  } catch (...) {
-    std::error_code ec;
-    fs::remove(tmp, ec);  // the old checkpoint stays; no partial new one
-    throw;
-  }
-  fs::rename(tmp, path);  // atomic: a kill leaves the old or the new checkpoint
-}
+// --- consolidate -----------------------------------------------------------------------------
 
-RunState load_run_state(const H5File& f) {
-  RunState st;
-  st.stage = f.attr_string("/", "stage");
-  const auto vi = f.read_int64("/run_int");
-  const auto vd = f.read_doubles("/run_double");
-  if (vi.size() != 9 || vd.size() != 6)
-    throw std::runtime_error(f.path() + ": bad checkpoint record");
-  st.cons_steps = vi[0];
-  st.cons_passed = vi[1];
-  st.shear_step = vi[2];
-  st.rows = vi[3];
-  st.ts_size = vi[4];
-  st.circles_size = vi[5];
-  st.profile_size = vi[6];
-  st.map_size = vi[7];
-  st.sessions = vi[8];
-  st.y0 = vd[0];
-  st.peak = vd[1];
-  st.peak_u = vd[2];
-  st.min_dy = vd[3];
-  st.err_sum = vd[4];
-  st.wall_seconds = vd[5];
-  st.stages = nlohmann::json::parse(f.attr_string("/", "stages"));
-  st.consolidated = nlohmann::json::parse(f.attr_string("/", "consolidated"));
-  return st;
-}
-
-/// The specimen: from the cache if there (and wanted), else generated (and cached).
-Particles prepare_specimen(const CaseConfig& c, const CaseRunOptions& opt, SpecimenReport& rep,
-                           nlohmann::json& report_json, bool& from_cache, Progress& progress) {
-  from_cache = false;
-  const nlohmann::json key = specimen_key(c);
-  const std::string hash = config_hash(key);
-  fs::path cache;
-  if (!opt.specimen_cache_dir.empty()) {
-    cache = fs::path(opt.specimen_cache_dir) /
-            fmt::format("specimen-{}-seed{}-{}.h5", c.sample, c.specimen.seed, hash);
-    if (fs::exists(cache)) {
-      H5File f(cache.string(), 'r');
-      if (f.attr_string("/", "key") == key.dump()) {
-        // The report is that of the preparation itself: whether it came from the cache is not part
-        // of the (reproducible) results.
-        report_json = nlohmann::json::parse(f.attr_string("/", "report"));
-        from_cache = true;
-        rep.stats.d50 = report_json["d50_mm"].get<double>();
-        rep.porosity_reached = report_json["porosity_reached"].get<double>();
-        rep.count = report_json["count"].get<std::size_t>();
-        rep.expansion_steps = report_json["expansion_steps"].get<std::int64_t>();
-        rep.equilibrium_steps = report_json["equilibrium_steps"].get<std::int64_t>();
-        return load_particles(f, "/specimen");
+class ConsolidateStage final : public Stage {
+ public:
+  explicit ConsolidateStage(const CaseConfig& c) : c_(c) {
+    GroupControl platen;
+    platen.walls = {kTopPlaten};
+    platen.axis = 1;
+    platen.outward = 1.0;
+    platen.mode = WallMode::servo;
+    platen.target_stress = c.normal_stress;
+    platen.length = LoadedLength::box_length;
+    platen.gain = c.servo_gain;
+    platen.max_speed = c.servo_max_speed;
+    platen.contact_stiffness = c.engine.contact.ball_wall.normal_stiffness;
+    control_.groups.push_back(platen);
+    if (c.consolidation.lateral == LateralMode::servo) {
+      for (const bool left : {true, false}) {
+        GroupControl side;
+        side.walls = left ? left_side_walls() : right_side_walls();
+        side.axis = 0;
+        side.outward = left ? -1.0 : 1.0;
+        side.mode = WallMode::servo;
+        side.target_stress = lateral_stress_target(c);
+        side.length = LoadedLength::specimen_height;
+        side.gain = c.lateral_gain;
+        side.max_speed = c.lateral_max_speed;
+        side.contact_stiffness = c.engine.contact.ball_wall.normal_stiffness;
+        control_.groups.push_back(side);
       }
     }
   }
-  Particles p = generate_specimen(
-      c.specimen, c.box, c.engine, rep, [&](const std::string& st, double fr, const Simulation& s) {
-        const std::string detail = fmt::format("N = {}", s.particles().size());
-        progress.update(st, fr, s.step_count(), detail);
-        if (opt.on_status) opt.on_status(st, fr, detail);
-      });
-  report_json = rep.to_json();
-  if (!cache.empty()) {
-    fs::create_directories(cache.parent_path());
-    const fs::path tmp = cache.string() + fmt::format(".tmp{}", static_cast<long>(::getpid()));
-    {
-      H5File f(tmp.string(), 'w');
-      f.attr("/", "key", key.dump());
-      f.attr("/", "report", report_json.dump());
-      // The particles only (a Simulation around them gives the state back).
-      Simulation holder(c.engine, p, {});
-      save_simulation(f, "/specimen", holder);
-    }
-    fs::rename(tmp, cache);
+  std::string name() const override { return "consolidate"; }
+  nlohmann::json cache_inputs() const override {
+    const nlohmann::json j = case_to_json(c_);
+    nlohmann::json contact = j["contact"];
+    contact["ball_ball"]["rolling_friction"] = consolidation_rolling(c_);
+    return {{"normal_stress", j["normal_stress"]},
+            {"consolidation", j["consolidation"]},
+            {"rolling_friction", consolidation_rolling(c_)},
+            {"contact", contact},
+            {"servo", j["servo"]}};
   }
-  return p;
-}
+  void begin(CaseRun& run) override {
+    // Time, steps and energies count from the start of consolidation.
+    run.sim->accumulators() = Simulation::Accumulators{};
+    run.sim->set_clock(0.0, 0);
+    run.sim->set_time_step(c_.timestep_safety * run.sim->critical_time_step());
+  }
+  void enter(CaseRun& run) override {
+    run.sim->set_contact_model(with_rolling(c_, consolidation_rolling(c_)));
+    run.sim->clear_controllers();
+    control_.enter(run.sim->walls());
+    run.sim->add_controller(control_);
+    solid_ = solid_area(*run.sim);
+  }
+  bool advance(CaseRun& run) override {
+    const ConsolidationParams& k = c_.consolidation;
+    Simulation& sim = *run.sim;
+    sim.run(k.check_interval);
+    steps_ += k.check_interval;
+    const std::vector<Wall>& w = sim.walls();
+    errors_.clear();
+    for (const GroupControl& g : control_.groups) errors_.push_back(g.stress_error(w));
+    ratio_ = sim.unbalanced_force_ratio();
+    bool ok = ratio_ < k.equilibrium_ratio;
+    for (double e : errors_) ok = ok && std::fabs(e) < k.stress_tolerance;
+    passed_ = ok ? passed_ + 1 : 0;
+    if (std::FILE* f = run.stream("consolidation.csv",
+                                  "step,time_s,normal_stress_kPa,lateral_stress_left_kPa,lateral_"
+                                  "stress_right_kPa,box_length_mm,height_mm,porosity,coordination,"
+                                  "unbalanced_ratio\n"))
+      fmt::print(f, "{},{:.9g},{:.5f},{:.5f},{:.5f},{:.7f},{:.7f},{:.7f},{:.5f},{:.4e}\n", steps_,
+                 sim.time(), 1e-3 * w[kTopPlaten].force.y / box_length(w),
+                 1e-3 * side_stress(w, true), 1e-3 * side_stress(w, false), 1e3 * box_length(w),
+                 1e3 * platen_height(sim), box_porosity(sim, solid_), coordination(sim).z, ratio_);
+    converged_ = steps_ >= k.min_steps && passed_ >= k.consecutive_checks;
+    return converged_ || steps_ >= k.max_steps;
+  }
+  double fraction(const CaseRun&) const override {
+    return static_cast<double>(steps_) / static_cast<double>(c_.consolidation.max_steps);
+  }
+  std::string detail(const CaseRun&) const override {
+    std::string e;
+    for (double x : errors_) e += fmt::format("{}{:.4f}", e.empty() ? "" : "/", x);
+    return fmt::format("stress error {}, unbalanced {:.2e}", e, ratio_);
+  }
+  void end(CaseRun& run) override {
+    const ConsolidationParams& k = c_.consolidation;
+    const Simulation& sim = *run.sim;
+    const std::vector<Wall>& w = sim.walls();
+    const Coordination z = coordination(sim);
+    const double sv = w[kTopPlaten].force.y / box_length(w);
+    const bool servo = k.lateral == LateralMode::servo;
+    run.records["consolidate"] = {
+        {"steps", steps_},
+        {"converged", converged_},
+        {"stress_error", errors_.empty() ? 0.0 : errors_[0]},
+        {"lateral_stress_error",
+         servo ? nlohmann::json{errors_[1], errors_[2]} : nlohmann::json(nullptr)},
+        {"unbalanced_ratio", ratio_},
+        {"lateral", servo ? "servo" : "fixed"},
+        {"lateral_stress_target_kPa",
+         servo ? nlohmann::json(1e-3 * lateral_stress_target(c_)) : nlohmann::json(nullptr)},
+        {"rolling_friction", consolidation_rolling(c_)},
+        {"end_condition",
+         fmt::format("{} stress error{} < {} and unbalanced ratio < {} for {} checks {} steps "
+                     "apart, after at least {} steps (else {} steps)",
+                     servo ? "every" : "the platen's", servo ? "s" : "", k.stress_tolerance,
+                     k.equilibrium_ratio, k.consecutive_checks, k.check_interval, k.min_steps,
+                     k.max_steps)},
+        {"porosity", box_porosity(sim, solid_)},
+        {"height_mm", 1e3 * platen_height(sim)},
+        {"box_length_mm", 1e3 * box_length(w)},
+        {"normal_stress_kPa", 1e-3 * sv},
+        {"lateral_stress_kPa", 1e-3 * lateral_stress(w)},
+        {"lateral_stress_ratio", lateral_stress(w) / sv},
+        {"coordination", z.z},
+        {"coordination_mech", z.z_mech}};
+    run.records["consolidated"] = write_field_measurements(run, c_, "consolidated");
+    snapshot(run, "consolidated", {});
+  }
+  nlohmann::json save() const override {
+    return {{"steps", steps_},
+            {"passed", passed_},
+            {"errors", errors_},
+            {"ratio", ratio_},
+            {"converged", converged_}};
+  }
+  void restore(const nlohmann::json& j) override {
+    steps_ = j.at("steps").get<std::int64_t>();
+    passed_ = j.at("passed").get<std::int64_t>();
+    errors_ = j.at("errors").get<std::vector<double>>();
+    ratio_ = j.at("ratio").get<double>();
+    converged_ = j.at("converged").get<bool>();
+  }
+  void check(const CaseRun& run) const override { check_state(*run.sim, c_, "consolidate"); }
 
-PlatenServo make_servo(const CaseConfig& c) {
-  PlatenServo servo;
-  servo.target_force = c.normal_stress * c.box.length;
-  servo.gain = c.servo_gain;
-  servo.max_speed = c.servo_max_speed;
-  servo.contact_stiffness = c.engine.contact.ball_wall.normal_stiffness;
-  return servo;
+ private:
+  const CaseConfig& c_;
+  BoxControl control_;
+  double solid_ = 0;
+  std::int64_t steps_ = 0, passed_ = 0;
+  std::vector<double> errors_;
+  double ratio_ = 1.0;
+  bool converged_ = false;
+};
+
+// --- shear -----------------------------------------------------------------------------------
+
+class ShearStage final : public Stage {
+ public:
+  explicit ShearStage(const CaseConfig& c) : c_(c) {
+    GroupControl upper;
+    upper.walls = upper_box_walls();
+    upper.axis = 0;
+    upper.mode = WallMode::velocity;
+    upper.velocity = c.shear_speed;
+    GroupControl platen;
+    platen.walls = {kTopPlaten};
+    platen.axis = 1;
+    platen.outward = 1.0;
+    platen.mode = WallMode::servo;
+    platen.target_stress = c.normal_stress;
+    platen.length = LoadedLength::box_length;
+    platen.gain = c.servo_gain;
+    platen.max_speed = c.servo_max_speed;
+    platen.contact_stiffness = c.engine.contact.ball_wall.normal_stiffness;
+    control_.groups = {upper, platen};
+  }
+  std::string name() const override { return "shear"; }
+  void begin(CaseRun& run) override {
+    y0_ = platen_height(*run.sim);
+    length_ = box_length(run.sim->walls());
+    const double dt = run.sim->time_step(), v = c_.shear_speed;
+    total_ = static_cast<std::int64_t>(std::ceil(c_.shear_displacement / (v * dt) - 1e-9));
+    every_ = std::max<std::int64_t>(1, std::llround(c_.output.interval / (v * dt)));
+  }
+  void enter(CaseRun& run) override {
+    run.sim->set_contact_model(c_.engine.contact);  // the case's mu_r on every contact
+    run.sim->clear_controllers();
+    control_.enter(run.sim->walls());
+    run.sim->add_controller(control_);
+    solid_ = solid_area(*run.sim);
+  }
+  bool advance(CaseRun& run) override {
+    if (rows_ == 0) record(run);  // the consolidated state, before the first shear step
+    // To the next row at once (run() keeps its threads between steps).
+    const std::int64_t next = std::min(total_, (step_ / every_ + 1) * every_);
+    run.sim->run(next - step_);
+    step_ = next;
+    record(run);
+    return step_ >= total_;
+  }
+  double fraction(const CaseRun&) const override {
+    return total_ > 0 ? static_cast<double>(step_) / static_cast<double>(total_) : 1.0;
+  }
+  std::string detail(const CaseRun&) const override {
+    return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * u_,
+                       1e3 * c_.shear_displacement, 1e-3 * tau_);
+  }
+  void end(CaseRun& run) override {
+    run.records["shear"] = {{"steps", total_},
+                            {"end_condition", fmt::format("shear displacement {} m at {} m/s",
+                                                          c_.shear_displacement, c_.shear_speed)}};
+    run.records["final"] = write_field_measurements(run, c_, "final");
+    snapshot(run, "final", {{"shear_disp", u_}, {"shear_stress", tau_}});
+  }
+  nlohmann::json save() const override {
+    return {{"y0", y0_},         {"length", length_},   {"total", total_},     {"every", every_},
+            {"step", step_},     {"rows", rows_},       {"peak", peak_},       {"peak_u", peak_u_},
+            {"min_dy", min_dy_}, {"err_sum", err_sum_}, {"res_sum", res_sum_}, {"res_n", res_n_},
+            {"u", u_},           {"tau", tau_}};
+  }
+  void restore(const nlohmann::json& j) override {
+    y0_ = j.at("y0").get<double>();
+    length_ = j.at("length").get<double>();
+    total_ = j.at("total").get<std::int64_t>();
+    every_ = j.at("every").get<std::int64_t>();
+    step_ = j.at("step").get<std::int64_t>();
+    rows_ = j.at("rows").get<std::int64_t>();
+    peak_ = j.at("peak").get<double>();
+    peak_u_ = j.at("peak_u").get<double>();
+    min_dy_ = j.at("min_dy").get<double>();
+    err_sum_ = j.at("err_sum").get<double>();
+    res_sum_ = j.at("res_sum").get<double>();
+    res_n_ = j.at("res_n").get<std::int64_t>();
+    u_ = j.at("u").get<double>();
+    tau_ = j.at("tau").get<double>();
+  }
+  void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
+
+  // For the summary.
+  double y0() const { return y0_; }
+  double length() const { return length_; }
+  double peak() const { return peak_; }
+  double peak_u() const { return peak_u_; }
+  double min_dy() const { return min_dy_; }
+  double tau() const { return tau_; }
+  double residual() const { return res_n_ ? res_sum_ / static_cast<double>(res_n_) : tau_; }
+  double mean_servo_error() const {
+    return rows_ > 1 ? err_sum_ / static_cast<double>(rows_ - 1) : 0.0;
+  }
+
+ private:
+  void record(CaseRun& run) {
+    const Simulation& sim = *run.sim;
+    const std::vector<Wall>& w = sim.walls();
+    const double L = length_;
+    u_ = upper_box_offset(w);
+    tau_ = -upper_box_force_x(w) / L;
+    const double sn = w[kTopPlaten].force.y / L;
+    const double dy = platen_height(sim) - y0_;
+    const Coordination z = coordination(sim);
+    const EnergyBudget e = sim.energy();
+    const double serr = sn / c_.normal_stress - 1.0;
+    if (std::FILE* f = run.stream(
+            "timeseries.csv",
+            "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,lateral_"
+            "stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J,strain_"
+            "J,friction_J,rolling_J,damping_J,work_J,unbalanced_ratio,servo_error,time_s,step\n"))
+      fmt::print(f,
+                 "{:.6f},{:.5f},{:.5f},{:.5f},{:.5f},{:.7f},{:.5f},{:.5f},{:.7f},{:.6e},{:.6e},{:."
+                 "6e},{:.6e},{:.6e},{:.6e},{:.4e},{:.5e},{:.9g},{}\n",
+                 1e3 * u_, 1e-3 * tau_, 1e-3 * tau_ * L / (L - u_), 1e-3 * sn,
+                 1e-3 * lateral_stress(w), 1e3 * dy, z.z, z.z_mech, box_porosity(sim, solid_),
+                 e.kinetic, e.strain, e.friction, e.rolling, e.damping(), e.work(),
+                 sim.unbalanced_force_ratio(), serr, sim.time(), sim.step_count());
+    const bool first = rows_ == 0;
+    ++rows_;
+    if (!first) err_sum_ += serr;
+    min_dy_ = std::min(min_dy_, dy);
+    if (u_ >= 0.9 * c_.shear_displacement) {
+      res_sum_ += tau_;
+      ++res_n_;
+    }
+    if (!first && tau_ > peak_) {
+      peak_ = tau_;
+      peak_u_ = u_;
+      snapshot(run, "peak", {{"shear_disp", u_}, {"shear_stress", tau_}});
+    }
+  }
+
+  const CaseConfig& c_;
+  BoxControl control_;
+  double solid_ = 0;
+  double y0_ = 0, length_ = 0;
+  std::int64_t total_ = 0, every_ = 1, step_ = 0, rows_ = 0;
+  double peak_ = -1e300, peak_u_ = 0, min_dy_ = 0, err_sum_ = 0, res_sum_ = 0;
+  std::int64_t res_n_ = 0;
+  double u_ = 0, tau_ = 0;
+};
+
+StageRunOptions runner_options(const CaseConfig& c) {
+  StageRunOptions o;
+  o.engine = c.engine;
+  o.protocol = direct_shear_protocol();
+  o.config_hash = json_hash(case_to_json(c));
+  o.cache_prefix = fmt::format("{}-seed{}", c.sample, c.specimen.seed);
+  o.cache_base = {{"program", "granshear"}, {"engine", kVersion}};
+  return o;
 }
 
 }  // namespace
+
+StageList direct_shear_stages(const CaseConfig& c) {
+  StageList s;
+  s.push_back(std::make_unique<PrepareStage>(c));
+  s.push_back(std::make_unique<ConsolidateStage>(c));
+  s.push_back(std::make_unique<ShearStage>(c));
+  return s;
+}
+
+std::string direct_shear_protocol() {
+  return "prepare,consolidate,shear";
+}
+
+std::unique_ptr<Simulation> consolidated_specimen(const CaseConfig& c, const std::string& cache_dir,
+                                                  bool progress) {
+  StageList stages = direct_shear_stages(c);
+  stages.pop_back();  // prepare and consolidate
+  CaseRun run("");
+  StageRunOptions o = runner_options(c);
+  o.checkpoints = false;
+  o.progress = progress;
+  o.cache_dir = cache_dir;
+  run_stages(stages, run, o);
+  return std::move(run.sim);
+}
 
 nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) {
   const auto t_session = Clock::now();
@@ -316,294 +518,113 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   const fs::path dir(opt.out_dir);
   const int threads = resolve_threads(opt.threads);
   const nlohmann::json resolved = case_to_json(c);
-  const std::string hash = config_hash(resolved);
-  Progress progress(opt.progress);
-  const double L = c.box.length;
-  const double target = c.normal_stress * L;  // platen force [N/m]
-  const auto status = [&](const std::string& stage, double fraction, const std::string& detail) {
-    if (opt.on_status) opt.on_status(stage, fraction, detail);
-  };
-
-  // --- resume or start ---------------------------------------------------------------------------
-  RunState st;
-  std::unique_ptr<Simulation> sim;
-  const fs::path ckpt = dir / "checkpoint.h5";
-  if (fs::exists(ckpt)) {
-    H5File f(ckpt.string(), 'r');
-    if (f.attr_string("/", "config_hash") != hash)
-      throw InputError(
-          fmt::format("{}: the checkpoint belongs to another configuration of this case; "
-                      "remove the folder to start again",
-                      ckpt.string()));
-    st = load_run_state(f);
-    sim = std::make_unique<Simulation>(c.engine, load_particles(f, "/state"),
-                                       load_walls(f, "/state"));
-    restore_simulation(f, "/state", *sim);
-    progress.finish(
-        fmt::format("case {}: resuming at stage {}, step {}", c.name, st.stage, sim->step_count()));
-  } else {
+  if (!fs::exists(dir / "checkpoint.h5"))
     write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
-  }
-  ++st.sessions;
+
+  StageList stages = direct_shear_stages(c);
+  CaseRun run(dir);
+  StageRunOptions o = runner_options(c);
+  o.cache_dir = opt.specimen_cache_dir;
+  o.checkpoint_interval_s = opt.checkpoint_interval_s;
+  o.progress = opt.progress;
+  o.handle_signals = opt.handle_signals;
+  o.on_status = opt.on_status;
+  o.stop_stage = opt.stop_stage;
+  o.stop_advances = opt.stop_advances;
+  // Provenance first (a session that stops early still says what ran), with the session count
+  // once the runner knows it.
+  write_file_atomic((dir / "provenance.json").string(),
+                    provenance(threads, opt.command_line).dump(2) + "\n");
+  const StageRunStats stats = run_stages(stages, run, o);
   nlohmann::json prov = provenance(threads, opt.command_line);
-  prov["sessions"] = st.sessions;
+  prov["sessions"] = stats.sessions;
   write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
-  auto last_ckpt = Clock::now();
-  const auto checkpoint = [&] {
-    st.wall_seconds += seconds_since(last_ckpt);
-    last_ckpt = Clock::now();
-    save_checkpoint(dir, hash, st, *sim);
-  };
-  const auto checkpoint_due = [&] {
-    return opt.checkpoint_interval_s > 0 && seconds_since(last_ckpt) >= opt.checkpoint_interval_s;
-  };
-
-  // --- prepare ---------------------------------------------------------------------------------
-  SpecimenReport rep;
-  if (st.stage == "prepare") {
-    status("prepare", 0.0, "");
-    nlohmann::json report;
-    bool from_cache = false;
-    Particles particles = prepare_specimen(c, opt, rep, report, from_cache, progress);
-    st.specimen_from_cache = from_cache;
-    st.stages["prepare"] = report;
-    sim = std::make_unique<Simulation>(c.engine, std::move(particles), make_shear_box(c.box));
-    sim->set_time_step(c.timestep_safety * sim->critical_time_step());
-    st.stage = "consolidate";
-    checkpoint();
-  }
-  const double dt = sim->time_step();
-  sim->add_controller(make_servo(c));
-  // Solid area summed in id order: the engine's storage order depends on when the run was last
-  // resumed (it reorders every few neighbour builds), and the sum must not.
-  double solid = 0.0;
-  for (const std::int32_t q : sim->index_by_id())
-    if (q >= 0) solid += std::numbers::pi * sim->particles().r[q] * sim->particles().r[q];
-  const auto porosity = [&] { return 1.0 - solid / (L * platen_height(*sim)); };
-
-  // --- consolidate -----------------------------------------------------------------------------
-  const ConsolidationParams& k = c.consolidation;
-  if (st.stage == "consolidate") {
-    double err = 1.0, ratio = 1.0;
-    bool converged = false;
-    while (st.cons_steps < k.max_steps) {
-      sim->run(k.check_interval);
-      st.cons_steps += k.check_interval;
-      err = std::fabs(sim->walls()[kTopPlaten].force.y / target - 1.0);
-      ratio = sim->unbalanced_force_ratio();
-      check_state(*sim, c, "consolidate");
-      st.cons_passed =
-          (err < k.stress_tolerance && ratio < k.equilibrium_ratio) ? st.cons_passed + 1 : 0;
-      const std::string detail = fmt::format("stress error {:.4f}, unbalanced {:.2e}", err, ratio);
-      const double frac = static_cast<double>(st.cons_steps) / static_cast<double>(k.max_steps);
-      progress.update("consolidate", frac, sim->step_count(), detail);
-      status("consolidate", frac, detail);
-      if (st.cons_steps >= k.min_steps && st.cons_passed >= k.consecutive_checks) {
-        converged = true;
-        break;
-      }
-      if (checkpoint_due() && st.cons_steps < k.max_steps) checkpoint();
-    }
-    st.stages["consolidate"] = {
-        {"steps", st.cons_steps},
-        {"converged", converged},
-        {"stress_error", err},
-        {"unbalanced_ratio", ratio},
-        {"end_condition", fmt::format("stress error < {} and unbalanced ratio < {} for {} checks "
-                                      "{} steps apart, after at least {} steps (else {} steps)",
-                                      k.stress_tolerance, k.equilibrium_ratio, k.consecutive_checks,
-                                      k.check_interval, k.min_steps, k.max_steps)},
-        {"porosity", porosity()},
-        {"height_mm", 1e3 * platen_height(*sim)},
-        {"coordination", coordination(*sim).z},
-        {"coordination_mech", coordination(*sim).z_mech}};
-    Csv circles((dir / "circles.csv").string(),
-                "stage,row,col,x_mm,y_mm,radius_mm,porosity,coordination,fabric_100_160,anisotropy,"
-                "contacts\n");
-    Csv profile((dir / "porosity_profile.csv").string(), "stage,y_mm,porosity\n");
-    Csv map((dir / "porosity_map.csv").string(), "stage,ix,iy,x_mm,y_mm,porosity\n");
-    st.consolidated = write_field_measurements(*sim, c, "consolidated", circles, profile, map);
-    st.circles_size = circles.size();
-    st.profile_size = profile.size();
-    st.map_size = map.size();
-    circles.close();
-    profile.close();
-    map.close();
-    write_snapshot((dir / "consolidated").string(), *sim, "consolidated");
-    st.stage = "shear";
-    st.y0 = platen_height(*sim);
-    st.shear_step = 0;
-    st.ts_size = -1;
-    checkpoint();
-  }
-
-  // --- shear -----------------------------------------------------------------------------------
-  const double v = c.shear_speed;
-  const auto total = static_cast<std::int64_t>(std::ceil(c.shear_displacement / (v * dt) - 1e-9));
-  const std::int64_t every = std::max<std::int64_t>(1, std::llround(c.output.interval / (v * dt)));
-  if (st.stage == "shear") {
-    set_upper_box_velocity(sim->walls(), v);
-    Csv ts(
-        (dir / "timeseries.csv").string(),
-        "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,vertical_disp_"
-        "mm,"
-        "coordination,coordination_mech,porosity,kinetic_J,strain_J,friction_J,rolling_J,damping_J,"
-        "work_J,unbalanced_ratio,servo_error,time_s,step\n",
-        st.ts_size);
-    const auto record = [&](std::int64_t s) {
-      const double u = shear_displacement(*sim);
-      const double tau = -upper_box_force_x(sim->walls()) / L;
-      const double sn = sim->walls()[kTopPlaten].force.y / L;
-      const double dy = platen_height(*sim) - st.y0;
-      const Coordination z = coordination(*sim);
-      const EnergyBudget e = sim->energy();
-      const double serr = sn / c.normal_stress - 1.0;
-      fmt::print(ts.f,
-                 "{:.6f},{:.5f},{:.5f},{:.5f},{:.7f},{:.5f},{:.5f},{:.7f},{:.6e},{:.6e},{:.6e},{:."
-                 "6e},{:.6e},{:.6e},"
-                 "{:.4e},{:.5e},{:.9g},{}\n",
-                 1e3 * u, 1e-3 * tau, 1e-3 * tau * L / (L - u), 1e-3 * sn, 1e3 * dy, z.z, z.z_mech,
-                 porosity(), e.kinetic, e.strain, e.friction, e.rolling, e.damping(), e.work(),
-                 sim->unbalanced_force_ratio(), serr, sim->time(), sim->step_count());
-      ++st.rows;
-      if (s > 0) st.err_sum += serr;
-      st.min_dy = std::min(st.min_dy, dy);
-      if (s > 0 && tau > st.peak) {
-        st.peak = tau;
-        st.peak_u = u;
-        write_snapshot((dir / "peak").string(), *sim, "peak",
-                       {{"shear_disp", u}, {"shear_stress", tau}});
-      }
-    };
-    if (st.shear_step == 0) record(0);
-    while (st.shear_step < total) {
-      // To the next row at once (run() keeps its threads between steps).
-      const std::int64_t next = std::min(total, (st.shear_step / every + 1) * every);
-      sim->run(next - st.shear_step);
-      const std::int64_t s = st.shear_step = next;
-      if (s % every == 0 || s == total) {
-        check_state(*sim, c, "shear");
-        record(s);
-        const double frac = static_cast<double>(s) / static_cast<double>(total);
-        const std::string detail =
-            fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * shear_displacement(*sim),
-                        1e3 * c.shear_displacement, -1e-3 * upper_box_force_x(sim->walls()) / L);
-        progress.update("shear", frac, sim->step_count(), detail);
-        status("shear", frac, detail);
-        if (checkpoint_due() && s < total) {
-          st.ts_size = ts.size();
-          checkpoint();
-        }
-      }
-    }
-    ts.close();
-    st.stages["shear"] = {{"steps", total},
-                          {"end_condition", fmt::format("shear displacement {} m at {} m/s",
-                                                        c.shear_displacement, v)}};
-    Csv circles((dir / "circles.csv").string(), "", st.circles_size);
-    Csv profile((dir / "porosity_profile.csv").string(), "", st.profile_size);
-    Csv map((dir / "porosity_map.csv").string(), "", st.map_size);
-    st.stages["final"] = write_field_measurements(*sim, c, "final", circles, profile, map);
-    circles.close();
-    profile.close();
-    map.close();
-    write_snapshot((dir / "final").string(), *sim, "final");
-  } else if (st.stage != "done") {
-    throw std::runtime_error(fmt::format("{}: unknown stage \"{}\"", ckpt.string(), st.stage));
-  }
-  const nlohmann::json final_fields = st.stages["final"];
+  if (!stats.finished) return nullptr;
 
   // --- summary ---------------------------------------------------------------------------------
-  // Residual: mean over the last 10 % of the shear displacement, read back from the time series.
-  double residual = 0.0, final_tau = 0.0;
-  {
-    std::FILE* f = std::fopen((dir / "timeseries.csv").string().c_str(), "r");
-    char line[1024];
-    int n = 0;
-    double sum = 0.0;
-    if (f && std::fgets(line, sizeof(line), f)) {
-      while (std::fgets(line, sizeof(line), f)) {
-        double u_mm = 0, tau = 0;
-        if (std::sscanf(line, "%lf,%lf", &u_mm, &tau) == 2) {
-          final_tau = tau;
-          if (u_mm >= 0.9 * 1e3 * c.shear_displacement) {
-            sum += tau;
-            ++n;
-          }
-        }
-      }
-    }
-    if (f) std::fclose(f);
-    residual = n ? sum / n : final_tau;
-  }
-  const nlohmann::json& prep = st.stages["prepare"];
-  const EnergyBudget e = sim->energy();
-  const double mean_sn_error = st.rows > 1 ? st.err_sum / static_cast<double>(st.rows - 1) : 0.0;
+  const Simulation& sim = *run.sim;
+  const auto& shear = dynamic_cast<const ShearStage&>(*stages.back());
+  const nlohmann::json& rec = run.records;
+  const nlohmann::json& prep = rec["prepare"];
+  const nlohmann::json& cons = rec["consolidate"];
+  const nlohmann::json& final_fields = rec["final"];
+  const EnergyBudget e = sim.energy();
+  const double dt = sim.time_step(), v = c.shear_speed;
   const double d50_m = 1e-3 * prep["d50_mm"].get<double>();
   const double gamma_dot = v / (c.box.height * 0.5);  // nominal: the upper half shears over H/2
   const double inertial = gamma_dot * d50_m * std::sqrt(c.engine.density / c.normal_stress);
   const std::int64_t prep_steps =
       prep["expansion_steps"].get<std::int64_t>() + prep["equilibrium_steps"].get<std::int64_t>();
-  nlohmann::json summary = {
-      {"case", c.name},
-      {"sample", c.sample},
-      {"rolling_friction", c.engine.contact.ball_ball.rolling_friction},
-      {"particles", sim->particles().size()},
-      {"peak_shear_stress_kPa", 1e-3 * st.peak},
-      {"shear_disp_at_peak_mm", 1e3 * st.peak_u},
-      {"residual_shear_stress_kPa", residual},
-      {"final_shear_stress_kPa", final_tau},
-      {"final_vertical_disp_mm", 1e3 * (platen_height(*sim) - st.y0)},
-      {"largest_contraction_mm", std::max(0.0, -1e3 * st.min_dy)},
-      {"coordination_initial", st.stages["consolidate"]["coordination"]},
-      {"coordination_final", final_fields["coordination"]},
-      {"coordination_mech_initial", st.stages["consolidate"]["coordination_mech"]},
-      {"coordination_mech_final", final_fields["coordination_mech"]},
-      {"porosity_shear_band", final_fields["porosity_shear_band"]},
-      {"porosity_outside_band", final_fields["porosity_outside_band"]},
-      {"fabric_100_160", final_fields["fabric"]["fraction_100_160"]},
-      {"fabric_anisotropy", final_fields["fabric"]["anisotropy"]},
-      {"porosity_generated", prep["porosity_reached"]},
-      {"porosity_consolidated", st.stages["consolidate"]["porosity"]},
-      {"normal_stress_mean_error", mean_sn_error},
-      {"timestep_s", dt},
-      {"inertial_number", inertial},
-      {"steps", sim->step_count()},
-      {"preparation_steps", prep_steps},
-      {"energy_J",
-       {{"kinetic", e.kinetic},
-        {"strain", e.strain},
-        {"friction", e.friction},
-        {"rolling", e.rolling},
-        {"damping", e.damping()},
-        {"work", e.work()}}},
-      {"specimen", prep},
-      {"stages", st.stages},
-      {"consolidated", st.consolidated}};
+  const double final_dy = platen_height(sim) - shear.y0();
+  nlohmann::json summary = {{"case", c.name},
+                            {"sample", c.sample},
+                            {"seed", c.specimen.seed},
+                            {"rolling_friction", c.engine.contact.ball_ball.rolling_friction},
+                            {"normal_stress_kPa", 1e-3 * c.normal_stress},
+                            {"lateral", cons["lateral"]},
+                            {"consolidation_rolling_friction", cons["rolling_friction"]},
+                            {"particles", sim.particles().size()},
+                            {"peak_shear_stress_kPa", 1e-3 * shear.peak()},
+                            {"shear_disp_at_peak_mm", 1e3 * shear.peak_u()},
+                            {"residual_shear_stress_kPa", 1e-3 * shear.residual()},
+                            {"final_shear_stress_kPa", 1e-3 * shear.tau()},
+                            {"final_vertical_disp_mm", 1e3 * final_dy},
+                            {"largest_contraction_mm", std::max(0.0, -1e3 * shear.min_dy())},
+                            {"coordination_initial", cons["coordination"]},
+                            {"coordination_final", final_fields["coordination"]},
+                            {"coordination_mech_initial", cons["coordination_mech"]},
+                            {"coordination_mech_final", final_fields["coordination_mech"]},
+                            {"porosity_shear_band", final_fields["porosity_shear_band"]},
+                            {"porosity_outside_band", final_fields["porosity_outside_band"]},
+                            {"fabric_100_160", final_fields["fabric"]["fraction_100_160"]},
+                            {"fabric_anisotropy", final_fields["fabric"]["anisotropy"]},
+                            {"porosity_generated", prep["porosity_reached"]},
+                            {"porosity_consolidated", cons["porosity"]},
+                            {"box_length_consolidated_mm", cons["box_length_mm"]},
+                            {"height_consolidated_mm", cons["height_mm"]},
+                            {"lateral_stress_ratio_initial", cons["lateral_stress_ratio"]},
+                            {"consolidation_converged", cons["converged"]},
+                            {"normal_stress_mean_error", shear.mean_servo_error()},
+                            {"timestep_s", dt},
+                            {"inertial_number", inertial},
+                            {"steps", sim.step_count()},
+                            {"preparation_steps", prep_steps},
+                            {"energy_J",
+                             {{"kinetic", e.kinetic},
+                              {"strain", e.strain},
+                              {"friction", e.friction},
+                              {"rolling", e.rolling},
+                              {"damping", e.damping()},
+                              {"work", e.work()}}},
+                            {"specimen", prep},
+                            {"stages",
+                             {{"prepare", prep},
+                              {"consolidate", cons},
+                              {"shear", rec["shear"]},
+                              {"final", final_fields}}},
+                            {"consolidated", rec["consolidated"]}};
   write_file_atomic((dir / "summary.json").string(), summary.dump(2) + "\n");
   // Wall-clock figures differ from run to run: kept apart from the (reproducible) summary.
-  if (st.stage != "done") st.wall_seconds += seconds_since(last_ckpt);
-  const double particle_steps =
-      static_cast<double>(sim->particles().size()) *
-      static_cast<double>(sim->step_count() + (st.specimen_from_cache ? 0 : prep_steps));
   const nlohmann::json timing = {
-      {"wall_seconds", st.wall_seconds},
-      {"sessions", st.sessions},
+      {"wall_seconds", stats.wall_seconds},
+      {"sessions", stats.sessions},
       {"threads", threads},
-      {"particle_steps", particle_steps},
-      {"particle_steps_per_second", st.wall_seconds > 0 ? particle_steps / st.wall_seconds : 0.0},
-      {"this_session_seconds", seconds_since(t_session)}};
+      {"particle_steps", stats.particle_steps},
+      {"particle_steps_per_second",
+       stats.wall_seconds > 0 ? stats.particle_steps / stats.wall_seconds : 0.0},
+      {"stages_from_cache", stats.from_cache},
+      {"this_session_seconds", std::chrono::duration<double>(Clock::now() - t_session).count()}};
   write_file_atomic((dir / "timing.json").string(), timing.dump(2) + "\n");
-  if (st.stage != "done") {
-    st.stage = "done";
-    save_checkpoint(dir, hash, st, *sim);  // a finished case stays finished
-  }
-  progress.finish(
-      fmt::format("case {}: peak {:.1f} kPa at {:.3f} mm, final dy {:.4f} mm, Z {:.3f} -> {:.3f}",
-                  c.name, 1e-3 * st.peak, 1e3 * st.peak_u, 1e3 * (platen_height(*sim) - st.y0),
-                  st.stages["consolidate"]["coordination"].get<double>(),
-                  final_fields["coordination"].get<double>()));
-  summary["wall_seconds"] = st.wall_seconds;
+  if (opt.progress)
+    std::fprintf(
+        stderr, "%s\n",
+        fmt::format("case {}: peak {:.1f} kPa at {:.3f} mm, final dy {:.4f} mm, Z {:.3f} "
+                    "-> {:.3f}, K0 {:.3f}",
+                    c.name, 1e-3 * shear.peak(), 1e3 * shear.peak_u(), 1e3 * final_dy,
+                    cons["coordination"].get<double>(), final_fields["coordination"].get<double>(),
+                    cons["lateral_stress_ratio"].get<double>())
+            .c_str());
+  summary["wall_seconds"] = stats.wall_seconds;
   return summary;
 }
 

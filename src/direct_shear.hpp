@@ -1,42 +1,42 @@
 #pragma once
-// One direct shear case from an empty box to the final state (SPEC sections 5-7):
+// One direct shear case from an empty box to the final state (SPEC sections 5-7), as three stages
+// run by the stage runner (stage.hpp):
 //   prepare      place the disks, expand their radii to the target porosity, equilibrate
-//                (preparation friction, no rolling resistance; see specimen.hpp);
-//   consolidate  the case's contact parameters; the platen servo brings the normal stress to
-//                sigma_n; ends when the stress error and the unbalanced-force ratio are below their
-//                tolerances for `consecutive_checks` checks in a row (after min_steps), or at
-//                max_steps (recorded as not converged);
-//   shear        the upper box moves at the shear speed while the servo holds sigma_n; ends at
-//                the shear displacement.
-// Shear stress convention: tau = -(horizontal force of the particles on the upper box) / L, the
+//                (preparation friction, no rolling resistance; see specimen.hpp); walls fixed;
+//   consolidate  the case's friction and the consolidation's rolling coefficient
+//                (consolidation.rolling_friction, default 0); the platen servo-controlled to
+//                sigma_n and, with consolidation.lateral "servo" (the default), both side groups
+//                to the lateral stress (default sigma_n); ends when every stress error and the
+//                unbalanced-force ratio are below their tolerances for `consecutive_checks`
+//                checks in a row (after min_steps), or at max_steps (recorded as not converged);
+//   shear        the case's rolling coefficient on every contact from the first step; the side
+//                walls stop where they stand, the upper box moves at the shear speed while the
+//                platen servo holds sigma_n; ends at the shear displacement.
+// The box's length and height are measured from the walls (the length at the start of shear,
+// L_c, is reported); stresses, porosity and field measurements use them.
+// Shear stress convention: tau = -(horizontal force of the particles on the upper box) / L_c, the
 // force the actuator must apply per unit area of the nominal plane; the area-corrected value
-// tau L / (L - u) is reported too. Vertical displacement: platen height change since the start
-// of shearing, dilation positive.
+// tau L_c / (L_c - u) is reported too. Vertical displacement: platen height change since the
+// start of shearing, dilation positive.
 //
-// Outputs in the case folder: timeseries.csv, summary.json, circles.csv, porosity_profile.csv,
-// porosity_map.csv, snapshots consolidated/peak/final (.h5 + .xdmf), config.resolved.json,
-// provenance.json, timing.json (wall clock: kept apart, as it differs from run to run).
+// Outputs in the case folder: timeseries.csv, consolidation.csv, summary.json, circles.csv,
+// porosity_profile.csv, porosity_map.csv, snapshots consolidated/peak/final (.h5 + .xdmf),
+// config.resolved.json, provenance.json, timing.json (wall clock: kept apart, as it differs from
+// run to run). With a specimen cache, the end states of prepare and consolidate are shared by the
+// cases whose inputs up to that stage are the same (the mu_r series of one sample and seed).
 //
-// Resume: checkpoint.h5 (written atomically at each stage end and every checkpoint_interval_s)
-// holds the engine state and the run's own state; running the case again in the same folder
-// continues from it (the CSV files are cut back to their length at the checkpoint), and the
-// outputs end bitwise identical to those of a run that never stopped. A finished case keeps a
-// final checkpoint marked done, so running it again only rewrites the summary.
+// Resume: checkpoint.h5 (see stage.hpp); running the case again in the same folder continues
+// from it, and the outputs end bitwise identical to those of a run that never stopped. A finished
+// case keeps a final checkpoint marked done, so running it again only rewrites the summary.
 #include <functional>
-#include <stdexcept>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "case_config.hpp"
+#include "stage.hpp"
 
 namespace gs {
-
-/// The state became unphysical (NaN, runaway speeds, particles out of the box).
-class UnphysicalState : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct CaseRunOptions {
   std::string out_dir;
@@ -45,12 +45,28 @@ struct CaseRunOptions {
   std::string command_line;
   double checkpoint_interval_s =
       300;                         ///< wall-clock time between checkpoints (<= 0: stage ends only)
-  std::string specimen_cache_dir;  ///< reuse/keep specimens here ("" : no cache)
+  std::string specimen_cache_dir;  ///< reuse/keep stage end states here ("" : no cache)
+  bool handle_signals = false;     ///< SIGINT/SIGTERM: checkpoint, then throw Interrupted
   /// Called at every progress update (stage, fraction of the stage, detail text).
   std::function<void(const std::string&, double, const std::string&)> on_status;
+  /// For tests: stop (after a checkpoint) in stage `stop_stage` after `stop_advances` of its
+  /// checks or rows; run_direct_shear then returns null.
+  int stop_stage = -1;
+  std::int64_t stop_advances = 0;
 };
 
-/// Runs the case; returns the summary (also written to summary.json).
+/// The protocol's stages for a case (prepare, consolidate, shear).
+StageList direct_shear_stages(const CaseConfig& c);
+/// The stage names joined by commas, as recorded in checkpoints.
+std::string direct_shear_protocol();
+
+/// Runs the case; returns the summary (also written to summary.json), or null when stopped on
+/// request (CaseRunOptions::stop_stage).
 nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt);
+
+/// The prepare and consolidate stages in memory (no files), with an optional stage cache: the
+/// consolidated specimen of a case, for benchmarks and tests.
+std::unique_ptr<Simulation> consolidated_specimen(const CaseConfig& c, const std::string& cache_dir,
+                                                  bool progress);
 
 }  // namespace gs

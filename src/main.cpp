@@ -71,11 +71,15 @@ int run_case(const RunOptions& o, const std::string& cmdline) {
   ro.command_line = cmdline;
   ro.checkpoint_interval_s = o.checkpoint_interval;
   ro.specimen_cache_dir = o.specimen_cache;
+  ro.handle_signals = true;
   try {
     gs::run_direct_shear(c, ro);
   } catch (const gs::UnphysicalState& e) {
     std::cerr << "error: unphysical state: " << e.what() << "\n";
     return 3;
+  } catch (const gs::Interrupted& e) {
+    std::cerr << "case " << c.name << ": " << e.what() << "\n";
+    return 130;
   }
   return 0;
 }

@@ -11,7 +11,9 @@
 // The same seed gives the same specimen, bit for bit, for any thread count.
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -46,11 +48,42 @@ struct SpecimenReport {
   double equilibrium_ratio_reached = 0;
   double mean_stress_kpa = 0;  ///< mean wall stress after equilibration [kPa]
   nlohmann::json to_json() const;
+  static SpecimenReport from_json(const nlohmann::json& j);
 };
 
 /// Steps 1-2: the disks at reduced radii; `final_radius` receives the target radii (by index).
 Particles place_disks(const SpecimenParams& sp, const ShearBoxGeometry& box, SpecimenReport& rep,
                       std::vector<double>& final_radius);
+
+/// Steps 3-4 as a process that runs a chunk at a time and can be saved and resumed between chunks
+/// (the prepare stage of a case, and generate_specimen). The walls stand still throughout.
+class SpecimenPreparation {
+ public:
+  SpecimenPreparation(const SpecimenParams& sp, const ShearBoxGeometry& box) : sp_(sp), box_(box) {}
+  /// The engine of the preparation: `engine` with the preparation friction and no rolling.
+  EngineParams engine(const EngineParams& engine) const;
+  /// Steps 1-2: the placed disks in the box, with the preparation's contact parameters.
+  std::unique_ptr<Simulation> place(const EngineParams& engine);
+  /// Runs the next chunk (1024 steps of an expansion increment, or 500 steps of equilibration
+  /// followed by a check); true when the preparation is complete. The state between chunks is
+  /// that of the Simulation and of save().
+  bool advance(Simulation& sim);
+  double fraction() const;
+  std::string detail() const;
+  bool expanded() const { return expanded_; }  ///< the radii have their final values
+  const SpecimenReport& report() const { return report_; }
+  nlohmann::json save() const;
+  void restore(const nlohmann::json& j);
+
+ private:
+  SpecimenParams sp_;
+  ShearBoxGeometry box_;
+  SpecimenReport report_;
+  std::vector<double> final_r_;  ///< by id; recomputed by placing again after a resume
+  int applied_ = 0;              ///< expansion increments applied
+  std::int64_t in_increment_ = 0;
+  bool expanded_ = false, done_ = false;
+};
 
 using StageCallback =
     std::function<void(const std::string& stage, double fraction, const Simulation&)>;

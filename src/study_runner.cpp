@@ -230,6 +230,7 @@ int study_run_case(const StudyOptions& o) {
   ro.command_line = o.command_line;
   ro.checkpoint_interval_s = s.checkpoint_interval_s;
   if (s.reuse_specimens) ro.specimen_cache_dir = (dir / "specimens").string();
+  ro.handle_signals = true;
   auto last = std::chrono::steady_clock::now();
   ro.on_status = [&](const std::string& stage, double fraction, const std::string& detail) {
     const auto now = std::chrono::steady_clock::now();
@@ -248,6 +249,12 @@ int study_run_case(const StudyOptions& o) {
     st.message = e.what();
     write_status(cdir, st);
     throw;  // exit code 2
+  } catch (const Interrupted& e) {
+    st.state = "interrupted";
+    st.message = e.what();
+    write_status(cdir, st);
+    std::fprintf(stderr, "case %s: %s\n", sc->id.c_str(), e.what());
+    return 130;
   } catch (const UnphysicalState& e) {
     st.state = "failed";
     st.message = fmt::format("unphysical state: {}", e.what());
@@ -282,6 +289,16 @@ double case_cost(const StudyCase& c) {
   const double dt =
       k.timestep_safety * std::sqrt(m / (2.0 * k.engine.contact.ball_ball.shear_stiffness));
   return n * (k.shear_displacement / k.shear_speed) / dt;
+}
+
+/// Cases of one group share their prepared and consolidated specimen (the stage cache): the
+/// sample, its seed and what the consolidation uses (a rough key, only for scheduling).
+std::string specimen_group(const StudyCase& c) {
+  const nlohmann::json j = case_to_json(c.config);
+  return fmt::format(
+      "{}-{}-{}", c.config.sample, c.config.specimen.seed,
+      nlohmann::json{j["consolidation"], consolidation_rolling(c.config), j["normal_stress"]}
+          .dump());
 }
 
 std::string status_table(const Study& s, const fs::path& dir, double* eta_out, int jobs) {
@@ -435,9 +452,17 @@ int study_run(const StudyOptions& o) {
     if (st.state != "done") queue.push_back(&c);
   }
   // Longest cases first (particles x steps, from the gradation and the time step), so that the
-  // last case to finish is a short one.
-  std::stable_sort(queue.begin(), queue.end(),
-                   [&](auto a, auto b) { return case_cost(*a) > case_cost(*b); });
+  // last case to finish is a short one; among cases of equal cost, the first case of every
+  // specimen group before the second of any, so that the groups' shared stages start early and
+  // in parallel.
+  std::map<std::string, int> seen;
+  std::map<const StudyCase*, int> rank;
+  for (const StudyCase* c : queue) rank[c] = seen[specimen_group(*c)]++;
+  std::stable_sort(queue.begin(), queue.end(), [&](auto a, auto b) {
+    const double ca = case_cost(*a), cb = case_cost(*b);
+    return ca != cb ? ca > cb : rank[a] < rank[b];
+  });
+  std::vector<bool> taken(queue.size(), false);
   int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : cores);
   jobs = std::max(1, std::min<int>(jobs, static_cast<int>(queue.size())));
   const int threads = o.threads > 0
@@ -457,11 +482,30 @@ int study_run(const StudyOptions& o) {
   std::signal(SIGTERM, on_signal);
   const bool tty = isatty(fileno(stdout)) != 0;
   auto last_print = std::chrono::steady_clock::now() - std::chrono::hours(1);
-  std::size_t next = 0;
+  std::size_t next = 0;  // queue[k] for k < next are taken
   int lines_drawn = 0;
   while ((next < queue.size() || !running.empty()) && !g_stop) {
     while (static_cast<int>(running.size()) < jobs && next < queue.size()) {
-      const StudyCase* c = queue[next++];
+      // The first case in the queue whose specimen group is not being prepared or consolidated
+      // by a running case (else it would make the same shared stages again); the first one if
+      // all are.
+      std::size_t pick = next;
+      for (std::size_t k = next; k < queue.size(); ++k) {
+        if (taken[k]) continue;
+        bool busy = false;
+        for (const auto& r : running)
+          if (specimen_group(*r.c) == specimen_group(*queue[k])) {
+            const std::string stage = read_status(dir / r.c->id).stage;
+            busy = busy || stage != "shear";
+          }
+        if (!busy) {
+          pick = k;
+          break;
+        }
+      }
+      taken[pick] = true;
+      while (next < queue.size() && taken[next]) ++next;
+      const StudyCase* c = queue[pick];
       fs::create_directories(dir / c->id);
       if (CaseLock::held(dir / c->id)) {
         std::printf("case %s is running in another process: skipped\n", c->id.c_str());

@@ -2,7 +2,8 @@
 # listed here. Tiers: unit (fast, no physics), physics (exact reference cases), regression
 # (determinism, resume, whole cases), validation (opt-in, long).
 include(GoogleTest)
-set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_direct_shear=regression)
+set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_direct_shear=regression
+    test_stages=regression)
 file(GLOB GRANSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${GRANSHEAR_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)

@@ -100,6 +100,21 @@ bad servo_gain_above_one "/servo/gain:" "{$sample, $base, \"servo\": {\"gain\": 
 bad timestep_safety_zero "/timestep/safety:" "{$sample, $base, \"timestep\": {\"safety\": 0}}"
 bad max_steps_below_min "/consolidation/max_steps:" \
   "{$sample, $box, $shear, $prep, \"consolidation\": {\"min_steps\": 5000, \"max_steps\": 4000}}"
+# The confinement's keys (docs/case-format.md, consolidation).
+cons_with() {  # extra consolidation keys
+  printf '"consolidation": {"min_steps": 5000, "max_steps": 200000, %s}' "$1"
+}
+bad lateral_stress_negative "/consolidation/lateral_stress:" \
+  "{$sample, $box, $shear, $prep, $(cons_with '"lateral_stress": -150e3')}"
+bad lateral_stress_string "/consolidation/lateral_stress: expected a number" \
+  "{$sample, $box, $shear, $prep, $(cons_with '"lateral_stress": "150 kPa"')}"
+bad lateral_mode_unknown "/consolidation/lateral:" \
+  "{$sample, $box, $shear, $prep, $(cons_with '"lateral": "rigid"')}"
+bad consolidation_rolling_word "/consolidation/rolling_friction:" \
+  "{$sample, $box, $shear, $prep, $(cons_with '"rolling_friction": "paper"')}"
+bad consolidation_rolling_negative "/consolidation/rolling_friction:" \
+  "{$sample, $box, $shear, $prep, $(cons_with '"rolling_friction": -0.1')}"
+bad lateral_gain_zero "/servo/lateral_gain:" "{$sample, $base, \"servo\": {\"lateral_gain\": 0}}"
 
 # A case file that does not exist: exit 2 too, and nothing created.
 rc=0
@@ -143,7 +158,7 @@ check_header() {  # file, expected first line
     fail "$1: header is \"$got\", expected \"$2\""
   fi
 }
-check_header out_valid/timeseries.csv "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J,strain_J,friction_J,rolling_J,damping_J,work_J,unbalanced_ratio,servo_error,time_s,step"
+check_header out_valid/timeseries.csv "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,lateral_stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J,strain_J,friction_J,rolling_J,damping_J,work_J,unbalanced_ratio,servo_error,time_s,step"
 check_header out_valid/circles.csv "stage,row,col,x_mm,y_mm,radius_mm,porosity,coordination,fabric_100_160,anisotropy,contacts"
 check_header out_valid/porosity_profile.csv "stage,y_mm,porosity"
 check_header out_valid/porosity_map.csv "stage,ix,iy,x_mm,y_mm,porosity"

@@ -82,7 +82,7 @@ study=$work/tiny.json
 case_a=coarse-mur0
 case_b=coarse-mur0.3
 # The outputs that must be reproducible byte for byte.
-outputs=(timeseries.csv summary.json final.h5 peak.h5 consolidated.h5 circles.csv porosity_map.csv
+outputs=(timeseries.csv summary.json final.h5 peak.h5 consolidated.h5 consolidation.csv circles.csv porosity_map.csv
   porosity_profile.csv)
 
 # Helpers for the background runs.
@@ -120,7 +120,7 @@ landed() {
     echo "shear ($((rows < 0 ? 0 : rows)) rows in timeseries.csv)"
   elif [[ -e $d/consolidated.h5 ]]; then
     echo "end of consolidation"
-  elif [[ -e $d/checkpoint.h5 ]]; then
+  elif [[ -e $d/consolidation.csv ]]; then
     echo "consolidation"
   else
     echo "preparation"
@@ -154,14 +154,14 @@ done
 
 # --- resume equality -----------------------------------------------------------------------------
 # R1: the case uninterrupted, watched to time its stages (the end of preparation is the first
-# checkpoint.h5, the end of consolidation is consolidated.h5).
+# row of consolidation.csv, the end of consolidation is consolidated.h5).
 t0=$(now_ms)
 "$dem" study run-case "$study" --case "$case_a" --results R1 --threads 1 > r1.stdout 2> r1.stderr &
 pid=$!
 bg_pids+=("$pid")
 t_prep='' t_cons=''
 while alive "$pid" && (($(now_ms) - t0 < 1000 * limit)); do
-  [[ -z $t_prep && -e R1/$case_a/checkpoint.h5 ]] && t_prep=$(now_ms)
+  [[ -z $t_prep && -e R1/$case_a/consolidation.csv ]] && t_prep=$(now_ms)
   [[ -z $t_cons && -e R1/$case_a/consolidated.h5 ]] && t_cons=$(now_ms)
   sleep 0.005
 done
@@ -218,7 +218,7 @@ kill_session() {
 # the stage began, which a resumed run must not notice). The machine's speed varies, so a kill that
 # misses consolidation starts R2 again, earlier.
 after_start() { sleep 0.03; }
-into_consolidation() { has_file "$r2/checkpoint.h5" && sleep "$cons_delay"; }
+into_consolidation() { has_file "$r2/consolidation.csv" && sleep "$cons_delay"; }
 t0=$(now_ms)
 for percent in 50 35 20; do
   rm -rf R2
