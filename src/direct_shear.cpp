@@ -2,16 +2,19 @@
 
 #include <omp.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <numbers>
 
 #include <fmt/format.h>
 
+#include "contact_law.hpp"
 #include "json_input.hpp"
 #include "measurements.hpp"
 #include "provenance.hpp"
@@ -69,6 +72,51 @@ double solid_area(const Simulation& sim) {
 
 double box_porosity(const Simulation& sim, double solid) {
   return 1.0 - solid / (box_length(sim.walls()) * platen_height(sim));
+}
+
+/// PFC's way of bounding the step, for comparison with the case's: for every disk with contacts,
+/// sqrt(m / lambda_max(K)) and sqrt(I / k_rot), K = sum over its touching contacts of
+/// k_n n n^T + k_s t t^T, k_rot = sum of k_s R^2 (+ k_s Rbar^2 with rolling resistance); the
+/// smallest over the disks [s] (no safety factor; inf without contacts).
+double summed_stiffness_timestep(const Simulation& sim, const ContactModel& m) {
+  const Particles& p = sim.particles();
+  const std::size_t n = p.size();
+  std::vector<double> kxx(n, 0.0), kyy(n, 0.0), kxy(n, 0.0), krot(n, 0.0);
+  const auto add = [&](std::size_t q, Vec2 nrm, const ContactParams& c, double rbar) {
+    kxx[q] += c.normal_stiffness * nrm.x * nrm.x + c.shear_stiffness * nrm.y * nrm.y;
+    kyy[q] += c.normal_stiffness * nrm.y * nrm.y + c.shear_stiffness * nrm.x * nrm.x;
+    kxy[q] += (c.normal_stiffness - c.shear_stiffness) * nrm.x * nrm.y;
+    krot[q] += c.shear_stiffness * p.r[q] * p.r[q] +
+               (c.rolling_friction > 0.0 ? c.shear_stiffness * rbar * rbar : 0.0);
+  };
+  const PairContacts& pc = sim.pair_contacts();
+  for (std::size_t k = 0; k < pc.size(); ++k) {
+    if (!(pc.fn[k] > 0.0)) continue;
+    const std::size_t i = pc.i[k], j = pc.j[k];
+    const Vec2 d{p.x[j] - p.x[i], p.y[j] - p.y[i]};
+    const Vec2 nrm = (1.0 / norm(d)) * d;
+    const double rbar = p.r[i] * p.r[j] / (p.r[i] + p.r[j]);
+    add(i, nrm, m.ball_ball, rbar);
+    add(j, nrm, m.ball_ball, rbar);
+  }
+  const WallContacts& wc = sim.wall_contacts();
+  for (std::size_t k = 0; k < wc.size(); ++k) {
+    if (!(wc.fn[k] > 0.0)) continue;
+    const std::size_t q = wc.p[k];
+    const Wall& w = sim.walls()[wc.w[k]];
+    const Vec2 x{p.x[q], p.y[q]};
+    const Vec2 d = x - closest_point_on_segment(w.a, w.b, x);
+    add(q, (1.0 / norm(d)) * d, m.ball_wall, p.r[q]);
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t q = 0; q < n; ++q) {
+    if (krot[q] == 0.0) continue;
+    const double h = 0.5 * (kxx[q] + kyy[q]);
+    const double lmax = h + std::hypot(0.5 * (kxx[q] - kyy[q]), kxy[q]);
+    best = std::min(
+        {best, std::sqrt(1.0 / (p.inv_m[q] * lmax)), std::sqrt(1.0 / (p.inv_i[q] * krot[q]))});
+  }
+  return best;
 }
 
 nlohmann::json fabric_json(const Fabric& f) {
@@ -300,7 +348,8 @@ class ConsolidateStage final : public Stage {
         {"lateral_stress_kPa", 1e-3 * lateral_stress(w)},
         {"lateral_stress_ratio", lateral_stress(w) / sv},
         {"coordination", z.z},
-        {"coordination_mech", z.z_mech}};
+        {"coordination_mech", z.z_mech},
+        {"timestep_summed_stiffness_s", summed_stiffness_timestep(sim, c_.engine.contact)}};
     run.records["consolidated"] = write_field_measurements(run, c_, "consolidated");
     snapshot(run, "consolidated", {});
   }
@@ -411,6 +460,8 @@ class ShearStage final : public Stage {
     res_n_ = j.at("res_n").get<std::int64_t>();
     u_ = j.at("u").get<double>();
     tau_ = j.at("tau").get<double>();
+    e0_ = j.at("e0").get<std::array<double, 3>>();
+    e1_ = j.at("e1").get<std::array<double, 3>>();
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
@@ -424,6 +475,12 @@ class ShearStage final : public Stage {
   double residual() const { return res_n_ ? res_sum_ / static_cast<double>(res_n_) : tau_; }
   double mean_servo_error() const {
     return rows_ > 1 ? err_sum_ / static_cast<double>(rows_ - 1) : 0.0;
+  }
+  /// Energy balance over the shear stage: (work - stored - dissipated) / dissipated, each as the
+  /// change from the first row to the last [-].
+  double energy_balance_error() const {
+    const double stored = e1_[0] - e0_[0], lost = e1_[1] - e0_[1], work = e1_[2] - e0_[2];
+    return lost != 0.0 ? (work - stored - lost) / lost : 0.0;
   }
 
  private:
@@ -451,6 +508,8 @@ class ShearStage final : public Stage {
                  e.kinetic, e.strain, e.friction, e.rolling, e.damping(), e.work(),
                  sim.unbalanced_force_ratio(), serr, sim.time(), sim.step_count());
     const bool first = rows_ == 0;
+    if (first) e0_ = {e.kinetic + e.strain, e.friction + e.rolling + e.damping(), e.work()};
+    e1_ = {e.kinetic + e.strain, e.friction + e.rolling + e.damping(), e.work()};
     ++rows_;
     if (!first) err_sum_ += serr;
     min_dy_ = std::min(min_dy_, dy);
@@ -473,6 +532,8 @@ class ShearStage final : public Stage {
   double peak_ = -1e300, peak_u_ = 0, min_dy_ = 0, err_sum_ = 0, res_sum_ = 0;
   std::int64_t res_n_ = 0;
   double u_ = 0, tau_ = 0;
+  std::array<double, 3> e0_{}, e1_{};  ///< (kinetic + strain, dissipated, work) at the first and
+                                       ///< the last row
 };
 
 StageRunOptions runner_options(const CaseConfig& c) {
@@ -585,7 +646,9 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
                             {"lateral_stress_ratio_initial", cons["lateral_stress_ratio"]},
                             {"consolidation_converged", cons["converged"]},
                             {"normal_stress_mean_error", shear.mean_servo_error()},
+                            {"shear_energy_balance_error", shear.energy_balance_error()},
                             {"timestep_s", dt},
+                            {"timestep_summed_stiffness_s", cons["timestep_summed_stiffness_s"]},
                             {"inertial_number", inertial},
                             {"steps", sim.step_count()},
                             {"preparation_steps", prep_steps},
