@@ -1,5 +1,6 @@
 #include "study.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <set>
 
@@ -70,6 +71,10 @@ std::string value_text(const nlohmann::json& v) {
 
 }  // namespace
 
+std::string dimension_value_text(const nlohmann::json& v) {
+  return value_text(v);
+}
+
 Study parse_study(const nlohmann::json& doc, const std::string& file) {
   JsonNode root(doc, file);
   if (!root.is_object()) root.fail("a study must be a JSON object");
@@ -87,6 +92,15 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   s.default_threads = static_cast<int>(root.integer_or("threads", 0));
   if (s.default_jobs < 0) root.child("jobs").fail("must be >= 0");
   if (s.default_threads < 0) root.child("threads").fail("must be >= 0");
+  if (root.has("replicates")) {
+    JsonNode r = root.child("replicates");
+    const nlohmann::json& v = r.raw();
+    if (!v.is_number() || v.get<double>() != std::floor(v.get<double>()))
+      r.fail("expected a whole number >= 1 (the cases per cell, one seed each)");
+    if (v.get<double>() < 1) r.fail("must be >= 1 (the cases per cell, one seed each)");
+    if (v.get<double>() > kMaxReplicates) r.fail(fmt::format("must be <= {}", kMaxReplicates));
+    s.replicates = static_cast<int>(v.get<double>());
+  }
 
   nlohmann::json base = nlohmann::json::object();
   if (root.has("base")) {
@@ -161,6 +175,21 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   }
   if (!has_sample_dim && sample_docs.size() != 1)
     matrix.fail("without a \"sample\" dimension the study must define exactly one sample");
+  // With seeds as a dimension, the replicates of two values must not share a seed (they would be
+  // the same case twice).
+  for (const auto& d : s.dimensions) {
+    if (d.path != "sample.seed" || s.replicates == 1) continue;
+    for (std::size_t a = 0; a < d.values.size(); ++a)
+      for (std::size_t b = 0; b < d.values.size(); ++b) {
+        const double va = d.values[a].get<double>(), vb = d.values[b].get<double>();
+        if (a != b && va <= vb && vb < va + s.replicates)
+          root.child("replicates")
+              .fail(fmt::format("{} replicates of the seeds {} and {} would share seed {}; space "
+                                "the seed values at least {} apart",
+                                s.replicates, value_text(d.values[a]), value_text(d.values[b]),
+                                value_text(d.values[b]), s.replicates));
+      }
+  }
   root.finish();
 
   // Expansion: the cartesian product, first dimension slowest.
@@ -189,14 +218,24 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
       parts.push_back(d.label + value_text(d.values[idx[k]]));
     }
     if (!has_sample_dim) parts.insert(parts.begin(), sample);
-    sc.id = fmt::format("{}", fmt::join(parts, "-"));
-    sc.doc["name"] = sc.id;
-    if (!ids.insert(sc.id).second)
-      throw InputError(
-          fmt::format("{}: /matrix: two cases would share the id \"{}\"", file, sc.id));
-    // Validate the expanded case; messages name the study file and the case.
-    sc.config = parse_case(sc.doc, file, fmt::format("(case {})", sc.id));
-    s.cases.push_back(std::move(sc));
+    sc.cell = fmt::format("{}", fmt::join(parts, "-"));
+    // Replicate 1 is the cell's id (see study.hpp), the others add -rep<k> and the next seeds.
+    std::uint64_t seed = 0;
+    for (int k = 1; k <= s.replicates; ++k) {
+      StudyCase rc = sc;
+      rc.replicate = k;
+      rc.id = k == 1 ? sc.cell : fmt::format("{}-rep{}", sc.cell, k);
+      rc.doc["name"] = rc.id;
+      if (k > 1) rc.doc["sample"]["seed"] = seed + static_cast<std::uint64_t>(k - 1);
+      if (!ids.insert(rc.id).second)
+        throw InputError(
+            fmt::format("{}: /matrix: two cases would share the id \"{}\"", file, rc.id));
+      // Validate the expanded case; messages name the study file and the case.
+      rc.config = parse_case(rc.doc, file, fmt::format("(case {})", rc.id));
+      if (k == 1) seed = rc.config.specimen.seed;
+      rc.seed = rc.config.specimen.seed;
+      s.cases.push_back(std::move(rc));
+    }
     std::size_t k = s.dimensions.size();
     while (k > 0) {
       --k;

@@ -5,6 +5,14 @@
 // by its dotted path in the case file (e.g. "contact.ball_wall.friction"); there may be any number
 // of dimensions. Case ids are stable and readable: the sample name, then <label><value> per
 // dimension, joined by '-' (e.g. "fine-mur0.2"). See docs/study-format.md.
+//
+// Replicates: with "replicates": N every cell of the matrix (one combination of dimension values)
+// runs N times, with the seeds seed, seed + 1, ..., seed + N - 1 of its sample. Replicate 1 keeps
+// the cell's id and replicate k >= 2 is "<cell>-rep<k>", so that raising N never renames a case:
+// the cases of a study run with N = 1 are its replicates 1 at any N, finished, interrupted or
+// running, and nothing on disk moves (a case's name is part of its configuration hash, which
+// guards its checkpoint).
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -23,7 +31,11 @@ struct StudyDimension {
 
 struct StudyCase {
   std::string id;
-  nlohmann::json params;  ///< dimension parameter -> value
+  std::string cell;   ///< the id of the cell: the id of replicate 1
+  int replicate = 1;  ///< 1..N
+  std::uint64_t seed =
+      0;                  ///< the sample's seed of this replicate (the cell's seed + replicate - 1)
+  nlohmann::json params;  ///< dimension parameter -> value (the cell's; no replicate)
   nlohmann::json doc;     ///< the case file this expands to
   CaseConfig config;
 };
@@ -32,7 +44,8 @@ struct Study {
   std::string name;
   std::string file;  ///< the study file (absolute)
   std::vector<StudyDimension> dimensions;
-  std::vector<StudyCase> cases;
+  std::vector<StudyCase> cases;  ///< cell by cell in matrix order, replicates 1..N in each
+  int replicates = 1;            ///< cases per cell
   bool reuse_specimens = true;
   double checkpoint_interval_s = 300;
   int default_jobs = 0;     ///< 0: decided from the machine
@@ -45,5 +58,12 @@ Study parse_study(const nlohmann::json& doc, const std::string& file);
 
 /// Case by id (nullptr if none).
 const StudyCase* find_case(const Study& s, const std::string& id);
+
+/// A dimension value as written in ids and tables: sample names as they are, numbers in their
+/// shortest exact form ("0", "0.3", "150000", "1e-05").
+std::string dimension_value_text(const nlohmann::json& v);
+
+/// The most replicates a study may ask for.
+constexpr int kMaxReplicates = 1000;
 
 }  // namespace gs

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -27,6 +28,7 @@
 #include "json_input.hpp"
 #include "progress.hpp"
 #include "provenance.hpp"
+#include "statistics.hpp"
 #include "study.hpp"
 
 namespace gs {
@@ -82,8 +84,19 @@ void claim_results_dir(const Study& s, const fs::path& dir, bool write) {
   }
   if (!write) return;
   fs::create_directories(dir);
-  nlohmann::json j = {{"name", s.name}, {"file", s.file}, {"cases", nlohmann::json::array()}};
-  for (const auto& c : s.cases) j["cases"].push_back({{"id", c.id}, {"params", c.params}});
+  nlohmann::json j = {{"name", s.name},
+                      {"file", s.file},
+                      {"replicates", s.replicates},
+                      {"dimensions", nlohmann::json::array()},
+                      {"cases", nlohmann::json::array()}};
+  for (const auto& d : s.dimensions)
+    j["dimensions"].push_back({{"parameter", d.parameter}, {"values", d.values}});
+  for (const auto& c : s.cases)
+    j["cases"].push_back({{"id", c.id},
+                          {"cell", c.cell},
+                          {"replicate", c.replicate},
+                          {"seed", c.seed},
+                          {"params", c.params}});
   if (held != j) write_file_atomic((dir / "study.json").string(), j.dump(2) + "\n");
 }
 
@@ -336,15 +349,70 @@ int study_status(const StudyOptions& o) {
   const int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : machine_cores());
   std::fputs(status_table(s, dir, &eta, jobs).c_str(), stdout);
   int done = 0, failed = 0;
+  // Per cell: replicates done and failed, in matrix order.
+  std::vector<std::string> cells;
+  std::map<std::string, std::pair<int, int>> per_cell;
   for (const auto& c : s.cases) {
     const CaseStatus st = read_status(dir / c.id);
     done += st.state == "done";
     failed += st.state == "failed";
+    if (!per_cell.count(c.cell)) cells.push_back(c.cell);
+    auto& e = per_cell[c.cell];
+    e.first += st.state == "done";
+    e.second += st.state == "failed";
   }
-  std::printf("%d of %zu cases done, %d failed; estimated time left (at %d jobs): %s\n", done,
-              s.cases.size(), failed, jobs, Progress::format_duration(eta).c_str());
+  int complete = 0;
+  for (const auto& cell : cells) complete += per_cell[cell].first == s.replicates;
+  if (s.replicates > 1) {
+    std::size_t w = 24;
+    for (const auto& cell : cells) w = std::max(w, cell.size());
+    std::printf("\n%-*s %10s %6s %6s\n", static_cast<int>(w), "cell", "replicates", "done",
+                "failed");
+    for (const auto& cell : cells)
+      std::printf("%-*s %10d %6d %6d\n", static_cast<int>(w), cell.c_str(), s.replicates,
+                  per_cell[cell].first, per_cell[cell].second);
+  }
+  std::printf(
+      "%d of %zu cases done (%zu cells x %d replicate%s, %d cell%s complete), %d failed; "
+      "estimated time left (at %d jobs): %s\n",
+      done, s.cases.size(), cells.size(), s.replicates, s.replicates == 1 ? "" : "s", complete,
+      complete == 1 ? "" : "s", failed, jobs, Progress::format_duration(eta).c_str());
   return 0;
 }
+
+namespace {
+
+/// The first columns of summary.csv, in this order when summary.json has them; every other
+/// numeric top-level key of summary.json follows in alphabetical order.
+const std::vector<std::string> kLeadingMetrics = {
+    "peak_shear_stress_kPa",     "shear_disp_at_peak_mm",
+    "residual_shear_stress_kPa", "final_vertical_disp_mm",
+    "largest_contraction_mm",    "coordination_initial",
+    "coordination_final",        "porosity_shear_band",
+    "porosity_outside_band",     "fabric_100_160",
+    "fabric_anisotropy",         "particles",
+    "porosity_consolidated",     "timestep_s"};
+/// The metrics with pivot tables.
+const std::vector<std::string> kPivotMetrics = {"peak_shear_stress_kPa", "final_vertical_disp_mm",
+                                                "coordination_final"};
+
+std::string csv_number(double v) {
+  return std::isfinite(v) ? fmt::format("{}", v) : std::string();
+}
+
+/// A summary value as a number, NaN if it is missing, null or not a number.
+double summary_number(const nlohmann::json& sum, const std::string& key) {
+  const auto it = sum.find(key);
+  return it != sum.end() && it->is_number() ? it->get<double>() : NAN;
+}
+
+struct CellRows {
+  std::string id;
+  const StudyCase* first = nullptr;              ///< replicate 1 (for the dimension values)
+  std::vector<const nlohmann::json*> summaries;  ///< of the cases with one, in replicate order
+};
+
+}  // namespace
 
 int study_collect(const StudyOptions& o) {
   const Study s = load_study(o.study_file);
@@ -352,34 +420,49 @@ int study_collect(const StudyOptions& o) {
   claim_results_dir(s, dir, false);
   if (!fs::exists(dir))
     throw InputError(fmt::format("{}: no results folder {} yet", o.study_file, dir.string()));
-  const std::vector<std::string> metrics = {"peak_shear_stress_kPa",     "shear_disp_at_peak_mm",
-                                            "residual_shear_stress_kPa", "final_vertical_disp_mm",
-                                            "largest_contraction_mm",    "coordination_initial",
-                                            "coordination_final",        "porosity_shear_band",
-                                            "porosity_outside_band",     "fabric_100_160",
-                                            "fabric_anisotropy",         "particles",
-                                            "porosity_consolidated",     "timestep_s"};
-  std::string csv = "case";
-  for (const auto& d : s.dimensions) csv += "," + d.parameter;
-  for (const auto& m : metrics) csv += "," + m;
-  csv += ",wall_seconds\n";
+  // The cases with a summary; the others are named below.
   std::map<std::string, nlohmann::json> summaries;
-  fs::create_directories(dir / "timeseries");
-  int n = 0;
+  std::vector<std::string> missing;
   for (const auto& c : s.cases) {
     const CaseStatus st = read_status(dir / c.id);
-    const nlohmann::json sum = read_json_or_null(dir / c.id / "summary.json");
-    if (st.state != "done" || !sum.is_object()) continue;
-    summaries[c.id] = sum;
+    nlohmann::json sum = read_json_or_null(dir / c.id / "summary.json");
+    if (st.state == "done" && sum.is_object()) {
+      summaries[c.id] = std::move(sum);
+    } else {
+      std::string state = st.state;
+      if (state == "interrupted" || (state == "pending" && st.resumable)) state = "resumable";
+      missing.push_back(fmt::format(
+          "{} ({})", c.id,
+          st.state == "done" ? std::string("done, but no readable summary.json") : state));
+    }
+  }
+  // Every numeric top-level key of the summaries, except the names of the identifying columns.
+  std::set<std::string> taken = {"case", "cell", "replicate", "seed", "wall_seconds"};
+  for (const auto& d : s.dimensions) taken.insert(d.parameter);
+  std::set<std::string> numeric;
+  for (const auto& [id, sum] : summaries)
+    for (const auto& [key, v] : sum.items())
+      if (v.is_number() && !taken.count(key)) numeric.insert(key);
+  std::vector<std::string> metrics;
+  for (const auto& m : kLeadingMetrics)
+    if (numeric.erase(m)) metrics.push_back(m);
+  metrics.insert(metrics.end(), numeric.begin(), numeric.end());
+
+  // summary.csv: one row per case with a summary.
+  std::string csv = "case";
+  for (const auto& d : s.dimensions) csv += "," + d.parameter;
+  csv += ",replicate,seed";
+  for (const auto& m : metrics) csv += "," + m;
+  csv += ",wall_seconds\n";
+  fs::create_directories(dir / "timeseries");
+  for (const auto& c : s.cases) {
+    const auto it = summaries.find(c.id);
+    if (it == summaries.end()) continue;
     const nlohmann::json timing = read_json_or_null(dir / c.id / "timing.json");
     csv += c.id;
-    for (const auto& d : s.dimensions) {
-      const auto& v = c.params[d.parameter];
-      csv += "," + (v.is_string() ? v.get<std::string>() : fmt::format("{}", v.get<double>()));
-    }
-    for (const auto& m : metrics)
-      csv += "," + (sum.contains(m) && !sum[m].is_null() ? fmt::format("{}", sum[m].get<double>())
-                                                         : std::string());
+    for (const auto& d : s.dimensions) csv += "," + dimension_value_text(c.params[d.parameter]);
+    csv += fmt::format(",{},{}", c.replicate, c.seed);
+    for (const auto& m : metrics) csv += "," + csv_number(summary_number(it->second, m));
     csv += "," +
            (timing.is_object() ? fmt::format("{:.1f}", timing.value("wall_seconds", 0.0))
                                : std::string()) +
@@ -389,38 +472,104 @@ int study_collect(const StudyOptions& o) {
     std::stringstream ts;
     ts << in.rdbuf();
     write_file_atomic((dir / "timeseries" / (c.id + ".csv")).string(), ts.str());
-    ++n;
   }
   write_file_atomic((dir / "summary.csv").string(), csv);
-  // Pivot tables over the first two dimensions.
-  if (s.dimensions.size() == 2) {
-    const StudyDimension &rows = s.dimensions[0], &cols = s.dimensions[1];
-    const auto text = [](const nlohmann::json& v) {
-      return v.is_string() ? v.get<std::string>() : fmt::format("{}", v.get<double>());
-    };
-    for (const std::string m :
-         {"peak_shear_stress_kPa", "final_vertical_disp_mm", "coordination_final"}) {
-      std::string t = rows.parameter + "\\" + cols.parameter;
-      for (const auto& cv : cols.values) t += "," + text(cv);
-      t += "\n";
-      for (const auto& rv : rows.values) {
-        t += text(rv);
-        for (const auto& cv : cols.values) {
-          std::string cell;
-          for (const auto& c : s.cases)
-            if (c.params[rows.parameter] == rv && c.params[cols.parameter] == cv &&
-                summaries.count(c.id))
-              cell = fmt::format("{}", summaries[c.id][m].get<double>());
-          t += "," + cell;
-        }
-        t += "\n";
+
+  // cells.csv: one row per cell, the mean, sd and 95 % interval of each metric over the
+  // replicates that have a summary.
+  std::vector<CellRows> cells;
+  for (const auto& c : s.cases) {
+    if (cells.empty() || cells.back().id != c.cell) cells.push_back({c.cell, &c, {}});
+    const auto it = summaries.find(c.id);
+    if (it != summaries.end()) cells.back().summaries.push_back(&it->second);
+  }
+  std::map<std::string, std::map<std::string, MeanInterval>> stats;  // cell -> metric -> stats
+  std::string cells_csv = "cell";
+  for (const auto& d : s.dimensions) cells_csv += "," + d.parameter;
+  cells_csv += ",replicates,replicates_done";
+  for (const auto& m : metrics)
+    cells_csv += fmt::format(",{0}_mean,{0}_sd,{0}_n,{0}_ci95_low,{0}_ci95_high", m);
+  cells_csv += "\n";
+  for (const auto& cell : cells) {
+    cells_csv += cell.id;
+    for (const auto& d : s.dimensions)
+      cells_csv += "," + dimension_value_text(cell.first->params[d.parameter]);
+    cells_csv += fmt::format(",{},{}", s.replicates, cell.summaries.size());
+    for (const auto& m : metrics) {
+      std::vector<double> x;
+      for (const nlohmann::json* sum : cell.summaries) {
+        const double v = summary_number(*sum, m);
+        if (std::isfinite(v)) x.push_back(v);
       }
-      write_file_atomic((dir / ("pivot_" + m + ".csv")).string(), t);
+      const MeanInterval r = mean_interval(x);
+      stats[cell.id][m] = r;
+      cells_csv += fmt::format(",{},{},{},{},{}", csv_number(r.mean), csv_number(r.sd), r.n,
+                               csv_number(r.low), csv_number(r.high));
+    }
+    cells_csv += "\n";
+  }
+  write_file_atomic((dir / "cells.csv").string(), cells_csv);
+
+  // Pivot tables of the means (and of the interval half-widths, _ci95) over the first two
+  // dimensions; with more dimensions, one pair of tables per combination of the other values,
+  // named by their id parts (pivot_<metric>-sn100000.csv).
+  int pivots = 0;
+  if (s.dimensions.size() >= 2) {
+    const StudyDimension &rows = s.dimensions[0], &cols = s.dimensions[1];
+    std::vector<std::size_t> idx(s.dimensions.size(), 0);  // values of dimensions 2, 3, ...
+    while (true) {
+      std::string suffix;
+      for (std::size_t k = 2; k < s.dimensions.size(); ++k)
+        suffix +=
+            "-" + s.dimensions[k].label + dimension_value_text(s.dimensions[k].values[idx[k]]);
+      for (const auto& m : kPivotMetrics) {
+        if (std::find(metrics.begin(), metrics.end(), m) == metrics.end()) continue;
+        for (const bool ci : {false, true}) {
+          std::string t = rows.parameter + "\\" + cols.parameter;
+          for (const auto& cv : cols.values) t += "," + dimension_value_text(cv);
+          t += "\n";
+          for (const auto& rv : rows.values) {
+            t += dimension_value_text(rv);
+            for (const auto& cv : cols.values) {
+              std::string cell_text;
+              for (const auto& cell : cells) {
+                const nlohmann::json& p = cell.first->params;
+                bool match = p[rows.parameter] == rv && p[cols.parameter] == cv;
+                for (std::size_t k = 2; k < s.dimensions.size() && match; ++k)
+                  match = p[s.dimensions[k].parameter] == s.dimensions[k].values[idx[k]];
+                if (!match) continue;
+                const MeanInterval& r = stats[cell.id][m];
+                cell_text = csv_number(ci ? r.half_width : r.mean);
+              }
+              t += "," + cell_text;
+            }
+            t += "\n";
+          }
+          write_file_atomic(
+              (dir / fmt::format("pivot_{}{}{}.csv", m, ci ? "_ci95" : "", suffix)).string(), t);
+          ++pivots;
+        }
+      }
+      std::size_t k = s.dimensions.size();
+      while (k > 2 && ++idx[k - 1] == s.dimensions[k - 1].values.size()) idx[--k] = 0;
+      if (k == 2) break;
     }
   }
+  if (!missing.empty()) {
+    std::string list;
+    for (std::size_t k = 0; k < missing.size() && k < 20; ++k) list += (k ? ", " : "") + missing[k];
+    if (missing.size() > 20) list += fmt::format(", and {} more", missing.size() - 20);
+    std::printf(
+        "collect: %zu of %zu cases have no summary yet, left out: %s; the cells are computed "
+        "from the cases that have one (replicates_done and <metric>_n in cells.csv)\n",
+        missing.size(), s.cases.size(), list.c_str());
+  }
   if (!o.quiet)
-    std::printf("collected %d of %zu cases into %s (summary.csv, pivot_*.csv, timeseries/)\n", n,
-                s.cases.size(), dir.c_str());
+    std::printf(
+        "collected %zu of %zu cases (%zu cells x %d replicate%s) into %s (summary.csv, "
+        "cells.csv, %d pivot tables, timeseries/)\n",
+        summaries.size(), s.cases.size(), cells.size(), s.replicates, s.replicates == 1 ? "" : "s",
+        dir.c_str(), pivots);
   return 0;
 }
 
@@ -436,8 +585,12 @@ int study_run(const StudyOptions& o) {
   }
   // Longest cases first (particles x steps, from the gradation and the time step), so that the
   // last case to finish is a short one.
-  std::stable_sort(queue.begin(), queue.end(),
-                   [&](auto a, auto b) { return case_cost(*a) > case_cost(*b); });
+  // Among equal costs, replicate 1 of every cell first, then replicate 2, ...: a batch stopped
+  // half-way holds whole seeds, which the comparisons paired by seed need.
+  std::stable_sort(queue.begin(), queue.end(), [&](auto a, auto b) {
+    const double ca = case_cost(*a), cb = case_cost(*b);
+    return ca != cb ? ca > cb : a->replicate < b->replicate;
+  });
   int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : cores);
   jobs = std::max(1, std::min<int>(jobs, static_cast<int>(queue.size())));
   const int threads = o.threads > 0

@@ -340,8 +340,8 @@ for c in "$case_a" "$case_b"; do
   fi
 done
 header=$(head -n 1 S/summary.csv 2> /dev/null || true)
-if [[ $header == case,sample,rolling_friction,peak_shear_stress_kPa,* ]]; then
-  pass "summary.csv header starts with case,sample,rolling_friction,peak_shear_stress_kPa"
+if [[ $header == case,sample,rolling_friction,replicate,seed,peak_shear_stress_kPa,* ]]; then
+  pass "summary.csv header starts with case,sample,rolling_friction,replicate,seed,peak_shear_stress_kPa"
 else
   fail "summary.csv header is \"$header\""
 fi
@@ -362,7 +362,7 @@ for m in peak_shear_stress_kPa final_vertical_disp_mm coordination_final; do
   fi
 done
 # The pivot of the peak is the summary's column.
-peaks=$(awk -F, 'NR > 1 { print $4 }' S/summary.csv 2> /dev/null | tr '\n' ',' || true)
+peaks=$(awk -F, 'NR > 1 { print $6 }' S/summary.csv 2> /dev/null | tr '\n' ',' || true)
 pivot=$(awk -F, 'NR == 2 { print $2 "," $3 "," }' S/pivot_peak_shear_stress_kPa.csv 2> /dev/null || true)
 if [[ -n $peaks && $peaks == "$pivot" ]]; then
   pass "pivot_peak_shear_stress_kPa.csv matches summary.csv"
