@@ -1,17 +1,29 @@
 #!/usr/bin/python3
-"""Figures 4-13 of the paper from a granshear study results folder.
+"""Figures of a granshear study with their uncertainty: any study's metrics and curves, and the
+paper's Figs. 4-13 when the study has its dimensions.
 
 Usage:
-    /usr/bin/python3 scripts/figures.py RESULTS_DIR [--out DIR] [--map-window K]
+    /usr/bin/python3 scripts/figures.py RESULTS_DIR [--out DIR] [--replicate K]
+                     [--where PARAMETER=VALUE ...] [--metric NAME ...] [--map-window K]
 
-RESULTS_DIR is a folder written by `dem study run` (and `dem study collect`): study.json,
-summary.csv, timeseries/<case>.csv and one folder per case (see src/study_runner.hpp and
-docs/case-format.md). The study's cases must have a `sample` and a `rolling_friction`
-parameter; if they have further parameters, the cases at the first value of each are drawn.
-Only the CSV and HDF5 outputs are read (summary.csv, timeseries, circles.csv,
-porosity_map.csv, final.h5); nothing is recomputed by the engine.
+RESULTS_DIR is a folder written by `dem study run` / `dem study collect`, or a committed results
+folder (summary.csv and timeseries/ only); scripts/results.py reads it (any dimensions, any
+replicates). Only the CSV, JSON and HDF5 outputs are read; nothing is recomputed by the engine.
 
-Writes into DIR (default RESULTS_DIR/figures), each as PNG (150 dpi) and PDF:
+Every study gets, in DIR (default RESULTS_DIR/figures), each as PNG (150 dpi) and PDF:
+
+    metrics_vs_<dimension>   for each numeric dimension: a panel per metric (--metric, default
+                             the peak and residual shear stress, the final vertical displacement
+                             and coordination number), the cell means against the dimension with
+                             their 95 % intervals (Student t, n - 1 degrees of freedom), one line
+                             per combination of the other dimensions' values
+    curves_<column>          (studies without the paper's dimensions) shear stress, vertical
+                             displacement and coordination number against shear displacement: a
+                             panel per value of the first dimension, a line per cell
+
+A study with the dimensions `sample` and `rolling_friction` also gets the paper's figures, one set
+per combination of the values of any further dimensions (the file names then end with their id
+parts, e.g. fig05_peak_shear_stress-sn100000):
 
     fig04_shear_stress            shear stress vs shear displacement, a panel per sample
     fig05_peak_shear_stress       peak shear stress vs mu_r, a line per sample
@@ -23,20 +35,33 @@ Writes into DIR (default RESULTS_DIR/figures), each as PNG (150 dpi) and PDF:
     fig12_fabric_roses            contact normal roses after shearing (final.h5), samples x mu_r
     fig13_porosity_maps           porosity maps after shearing (porosity_map.csv, circles.csv)
 
+The uncertainty: in the curves (Figs. 4, 7, 9, curves_*), the thick line of a cell is the mean of
+its replicates (each interpolated onto the shear displacements of the first), the band their
+range (min to max) and the thin lines the replicates themselves; in Figs. 5, 8, 10 and
+metrics_vs_*, the points are cell means with 95 % Student t error bars (none for n = 1). Labels
+give n, the replicates with a summary. Figs. 11-13 show one replicate of each cell, replicate K of
+--replicate (default 1), named in their titles with its seeds.
+
+--where PARAMETER=VALUE keeps the cases at that value (repeatable). The script refuses, with a
+message and exit code 2, what it cannot draw: a folder without study.json or summary.csv, no case
+with a summary, an unknown --where parameter or value, a --replicate beyond the study's, an
+unknown --metric. A missing case or file leaves its curve out or its panel empty, with a note on
+stdout; the list of files written is printed at the end.
+
 The map cells can be smaller than a grain (0.25 mm cells, 0.5 mm coarse grains in the quick
 study), so fig13 shows by default the porosity of 3 x 3-cell windows around each cell (exact:
 the cells have equal areas); --map-window 1 shows the cells themselves.
 
 Sizes in inches (x 150 = pixels), with S samples and M rolling coefficients:
 fig04/07/09 (4 S, 4); fig05/08/10 (6.4, 4.4); fig11 and fig13 (3.2 M + 0.8, 2 S + 0.8);
-fig12 (2.4 M + 0.8, 2.6 S + 0.8). A missing case leaves its curve out or its panel empty, with a
-note on stdout; the list of files written is printed at the end.
+fig12 (2.4 M + 0.8, 2.6 S + 0.8); metrics_vs_* (4 P, 4.6) for P metrics; curves_* (4 V, 4) for
+V values of the first dimension (1 if there is only one).
 """
 import argparse
 import io
-import json
 import math
 import sys
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -46,11 +71,14 @@ import h5py  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
-import pandas as pd  # noqa: E402
 from matplotlib import patheffects  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import (Results, ResultsError, mean_interval, parse_where, read_csv,  # noqa: E402
+                     value_text)
 
 DPI = 150
 SAMPLE_LABELS = {
@@ -60,92 +88,79 @@ SAMPLE_LABELS = {
 }
 MU = "\u03bc$_r$"  # mu_r in labels
 SECTOR = (100.0, 160.0)  # the paper's fabric sector [deg]
+DEFAULT_METRICS = ["peak_shear_stress_kPa", "residual_shear_stress_kPa", "final_vertical_disp_mm",
+                   "coordination_final"]
+METRIC_LABELS = {
+    "peak_shear_stress_kPa": "peak shear stress [kPa]",
+    "residual_shear_stress_kPa": "residual shear stress [kPa]",
+    "final_vertical_disp_mm": "vertical displacement after shearing [mm]",
+    "coordination_final": "coordination number after shearing [-]",
+    "porosity_shear_band": "porosity of the shear band [-]",
+}
+CURVES = [("shear_stress_kPa", "shear stress [kPa]", "shear_stress"),
+          ("vertical_disp_mm", "vertical displacement [mm] (dilation > 0)",
+           "vertical_displacement"),
+          ("coordination", "coordination number Z = 2 Nc / Np [-]", "coordination")]
+BAND_NOTE = "thick: mean of the replicates, band: their range, thin: each replicate"
+BAR_NOTE = "error bars: 95 % interval of the mean (Student t)"
+ONE_NOTE = "one replicate per cell (n = 1): no band, no interval"
 
 
-# --- study and case data ------------------------------------------------------------------------
+def uncertainty_note(res, case_lists, note_if_replicates):
+    """The figure's note on its uncertainty: `note_if_replicates`, or that there is none."""
+    n = max((len([c for c in ids if res.summary(c) is not None]) for ids in case_lists),
+            default=0)
+    return note_if_replicates if n > 1 else ONE_NOTE
 
 
 def note(msg):
     print(f"note: {msg}")
 
 
-class Study:
-    """The cases of a results folder, arranged by sample and rolling coefficient."""
+def suptitle(fig, text, size=10):
+    """The figure's title, each line wrapped to the figure's width."""
+    width = max(30, int(fig.get_figwidth() * 130 / size))
+    lines = [w for line in text.split("\n") for w in textwrap.wrap(line, width)]
+    fig.suptitle("\n".join(lines), fontsize=size)
 
-    def __init__(self, results):
-        self.results = Path(results)
-        meta = json.loads((self.results / "study.json").read_text())
-        self.name = meta.get("name", self.results.name)
-        cases = meta.get("cases", [])
-        if not cases or any("sample" not in c["params"] or "rolling_friction" not in c["params"]
-                            for c in cases):
-            raise SystemExit(f"error: {self.results}/study.json: the cases need both a 'sample' "
-                             "and a 'rolling_friction' parameter")
-        order = matrix_order(meta)
-        self.samples = ordered_values(cases, "sample", order.get("sample"))
-        self.mus = sorted({float(c["params"]["rolling_friction"]) for c in cases})
-        fixed = {}
-        for c in cases:
-            for k, v in c["params"].items():
-                if k not in ("sample", "rolling_friction"):
-                    fixed.setdefault(k, ordered_values(cases, k, order.get(k))[0])
-        if fixed:
-            note(f"the study has further parameters; drawing the cases with {fixed}")
+
+# --- the data of a figure ------------------------------------------------------------------------
+
+
+class PaperGrid:
+    """The cases of one slice of the study (fixed values of the dimensions other than sample and
+    rolling_friction) by sample and rolling coefficient: every replicate of each cell, and the
+    one that Figs. 11-13 show."""
+
+    def __init__(self, res, fixed, replicate=1):
+        self.res, self.fixed, self.replicate = res, fixed, replicate
+        df = res.cases_where(fixed)
+        self.samples = [s for s in res.dimension("sample").values if s in set(df["sample"])]
+        self.mus = sorted(set(df["rolling_friction"]))
+        self.cells = {}
+        for (s, m), g in df.groupby(["sample", "rolling_friction"], sort=False):
+            self.cells[(s, float(m))] = list(g.sort_values("replicate").case)
+        # The cases drawn in Figs. 11-13: replicate K of each cell.
         self.grid = {}
-        for c in cases:
-            p = c["params"]
-            if all(p.get(k) == v for k, v in fixed.items()):
-                self.grid[(p["sample"], float(p["rolling_friction"]))] = c["id"]
-        self.summary = read_csv(self.results / "summary.csv")
+        for key, ids in self.cells.items():
+            rows = df[df.case.isin(ids) & (df.replicate == replicate)]
+            if len(rows):
+                self.grid[key] = rows.iloc[0].case
+            else:
+                note(f"cell {key[0]} mu_r {key[1]:g}: no replicate {replicate}, panel left empty")
         self._cache = {}
 
-    def case(self, sample, mu):
-        return self.grid.get((sample, mu))
-
     def case_dir(self, sample, mu):
-        cid = self.case(sample, mu)
-        return None if cid is None else self.results / cid
-
-    def timeseries(self, sample, mu):
-        cid = self.case(sample, mu)
-        if cid is None:
-            return None
-        key = ("ts", cid)
-        if key not in self._cache:
-            df = None
-            for path in (self.results / "timeseries" / f"{cid}.csv",
-                         self.results / cid / "timeseries.csv"):
-                df = read_csv(path)
-                if df is not None and len(df) > 0:
-                    break
-            if df is None:
-                note(f"{cid}: no time series, skipped")
-            self._cache[key] = df
-        return self._cache[key]
-
-    def value(self, sample, mu, column):
-        """A summary value: summary.csv, else derived from the time series (None if missing)."""
-        cid = self.case(sample, mu)
-        if cid is None:
-            return None
-        if self.summary is not None and column in self.summary.columns:
-            row = self.summary[self.summary["case"] == cid]
-            if len(row) and pd.notna(row[column].iloc[0]):
-                return float(row[column].iloc[0])
-        ts = self.timeseries(sample, mu)
-        if ts is None or len(ts) < 2:
-            return None
-        derived = {
-            "peak_shear_stress_kPa": lambda t: t.shear_stress_kPa.iloc[1:].max(),
-            "final_vertical_disp_mm": lambda t: t.vertical_disp_mm.iloc[-1],
-            "coordination_final": lambda t: t.coordination.iloc[-1],
-        }
-        return float(derived[column](ts)) if column in derived else None
+        cid = self.grid.get((sample, mu))
+        return None if cid is None else self.res.case_dir(cid)
 
     def field_csv(self, sample, mu, name):
         """Rows of the `final` stage of <case>/<name>, or None."""
+        cid = self.grid.get((sample, mu))
         d = self.case_dir(sample, mu)
         if d is None:
+            if cid is not None:
+                note(f"{cid}: no case folder, no {name}; panel left empty")
             return None
         df = read_csv(d / name)
         if df is None:
@@ -155,48 +170,24 @@ class Study:
 
     def snapshot(self, sample, mu):
         """Contacts and walls of <case>/final.h5 in mm and N/m, or None."""
-        d = self.case_dir(sample, mu)
-        if d is None:
+        cid = self.grid.get((sample, mu))
+        if cid is None:
             return None
-        key = ("h5", d.name)
-        if key not in self._cache:
-            self._cache[key] = read_snapshot(d / "final.h5")
-            if self._cache[key] is None:
-                note(f"{d.name}: no readable final.h5, panel left empty")
-        return self._cache[key]
+        if cid not in self._cache:
+            d = self.res.case_dir(cid)
+            self._cache[cid] = None if d is None else read_snapshot(d / "final.h5")
+            if self._cache[cid] is None:
+                note(f"{cid}: no readable final.h5, panel left empty")
+        return self._cache[cid]
 
-
-def matrix_order(meta):
-    """Value order of each matrix parameter, from study.json or the study file it names."""
-    matrix = meta.get("matrix")
-    if matrix is None and meta.get("file"):
-        try:
-            matrix = json.loads(Path(meta["file"]).read_text()).get("matrix")
-        except (OSError, ValueError):
-            matrix = None
-    order = {}
-    for dim in matrix or []:
-        if isinstance(dim, dict) and "parameter" in dim:
-            order[dim["parameter"]] = list(dim.get("values", []))
-    return order
-
-
-def ordered_values(cases, key, order=None):
-    seen = []
-    for c in cases:
-        v = c["params"].get(key)
-        if v is not None and v not in seen:
-            seen.append(v)
-    if order:
-        seen.sort(key=lambda v: order.index(v) if v in order else len(order))
-    return seen
-
-
-def read_csv(path):
-    try:
-        return pd.read_csv(path)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
-        return None
+    def seeds_text(self):
+        seeds = {}
+        for (s, m), cid in self.grid.items():
+            seed = self.res.cases[self.res.cases.case == cid].iloc[0].seed
+            seeds.setdefault(s, set()).add(value_text(seed) if seed is not None and
+                                           not (isinstance(seed, float) and math.isnan(seed))
+                                           else "?")
+        return ", ".join(f"{s} {'/'.join(sorted(v))}" for s, v in seeds.items())
 
 
 def read_snapshot(path):
@@ -209,6 +200,8 @@ def read_snapshot(path):
                 "normal": f["contacts/normal"][:, :2],
                 "wall_a": f["walls/a"][:] * 1e3,
                 "wall_b": f["walls/b"][:] * 1e3,
+                "position": f["particles/position"][:, :2] * 1e3,
+                "radius": f["particles/radius"][:] * 1e3,
             }
             names = f["walls"].attrs.get("names", b"")
             names = names.decode() if isinstance(names, bytes) else str(names)
@@ -237,61 +230,189 @@ def sample_styles(samples):
     return {s: (f"C{i % 10}", markers[i % len(markers)]) for i, s in enumerate(samples)}
 
 
-# --- line figures --------------------------------------------------------------------------------
+def metric_label(m):
+    return METRIC_LABELS.get(m, m)
 
 
-def curves_figure(study, column, ylabel, title, mark_peak=False):
-    """One panel per sample, one curve per mu_r of a time-series column vs shear displacement."""
-    n = len(study.samples)
+# --- curves and their replicates -----------------------------------------------------------------
+
+
+def replicate_curves(res, case_ids, column):
+    """[(u, y)] of the replicates with a time series holding `column` (shear displacement in
+    mm)."""
+    out = []
+    for cid in case_ids:
+        ts = res.timeseries(cid)
+        if ts is None:
+            note(f"{cid}: no time series, left out")
+            continue
+        if column not in ts.columns or "shear_disp_mm" not in ts.columns:
+            note(f"{cid}: no column {column} in its time series, left out")
+            continue
+        out.append((ts.shear_disp_mm.to_numpy(float), ts[column].to_numpy(float)))
+    return out
+
+
+def mean_curve(curves):
+    """The mean, min and max of replicate curves on the shear displacements of the first, over
+    the range that all of them cover."""
+    u = curves[0][0]
+    lo = max(c[0].min() for c in curves)
+    hi = min(c[0].max() for c in curves)
+    u = u[(u >= lo) & (u <= hi)]
+    ys = np.array([np.interp(u, cu, cy) for cu, cy in curves])
+    return u, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+
+
+def draw_cell_curves(ax, curves, color, label, mark_peak=False):
+    """Thin replicates, the band of their range and the thick mean; returns False if none."""
+    if not curves:
+        return False
+    for cu, cy in curves:
+        if len(curves) > 1:
+            ax.plot(cu, cy, color=color, lw=0.5, alpha=0.45)
+    u, m, lo, hi = mean_curve(curves)
+    if len(curves) > 1:
+        ax.fill_between(u, lo, hi, color=color, alpha=0.18, lw=0)
+    ax.plot(u, m, color=color, lw=1.6, label=f"{label} (n = {len(curves)})")
+    if mark_peak and len(u) > 1:
+        k = 1 + int(np.argmax(m[1:]))
+        ax.plot(u[k], m[k], "o", color=color, ms=4)
+    return True
+
+
+def curves_figure(grid, column, ylabel, title, mark_peak=False):
+    """One panel per sample, one cell per mu_r: mean of the replicates, band, replicates."""
+    n = len(grid.samples)
     fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 4.0), sharey=True, squeeze=False,
                              layout="constrained")
-    colors = mu_colors(study.mus)
-    for ax, sample in zip(axes[0], study.samples):
+    colors = mu_colors(grid.mus)
+    for ax, sample in zip(axes[0], grid.samples):
         drawn = 0
-        for mu in study.mus:
-            ts = study.timeseries(sample, mu)
-            if ts is None:
-                continue
-            ax.plot(ts.shear_disp_mm, ts[column], color=colors[mu], lw=1.4, label=mu_label(mu))
-            if mark_peak and len(ts) > 1:
-                k = ts[column].iloc[1:].idxmax()
-                ax.plot(ts.shear_disp_mm[k], ts[column][k], "o", color=colors[mu], ms=4)
-            drawn += 1
+        for mu in grid.mus:
+            curves = replicate_curves(grid.res, grid.cells.get((sample, mu), []), column)
+            drawn += draw_cell_curves(ax, curves, colors[mu], mu_label(mu), mark_peak)
         if drawn == 0:
             empty_panel(ax, "no data")
         ax.set_title(sample_label(sample))
         ax.set_xlabel("shear displacement [mm]")
         ax.grid(alpha=0.3)
         if drawn:
-            ax.legend(fontsize=8, loc="best")
+            ax.legend(fontsize=7, loc="best")
     axes[0][0].set_ylabel(ylabel)
-    fig.suptitle(title)
+    suptitle(fig, title)
     return fig
 
 
-def versus_mu_figure(study, column, ylabel, title):
-    """One line per sample of a summary value vs mu_r."""
+def errorbar_line(ax, xs, stats_list, color, marker, label):
+    """Cell means with 95 % error bars (where n >= 2); returns the n of the points drawn."""
+    pts = [(x, st) for x, st in zip(xs, stats_list) if st[0] > 0]
+    if not pts:
+        return []
+    x = np.array([p[0] for p in pts])
+    m = np.array([p[1][1] for p in pts])
+    h = np.array([p[1][3] if p[1][0] > 1 else np.nan for p in pts])
+    ns = [p[1][0] for p in pts]
+    ntext = f"n = {min(ns)}" if min(ns) == max(ns) else f"n = {min(ns)}-{max(ns)}"
+    if max(ns) == 1:
+        ntext += ", no interval"
+    ax.errorbar(x, m, yerr=np.where(np.isfinite(h), h, 0.0), marker=marker, color=color, lw=1.6,
+                capsize=3, label=f"{label} ({ntext})")
+    return ns
+
+
+def versus_mu_figure(grid, column, ylabel, title):
+    """One line per sample of a summary value vs mu_r: cell means with 95 % error bars."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
-    styles = sample_styles(study.samples)
-    for sample in study.samples:
-        pts = [(mu, study.value(sample, mu, column)) for mu in study.mus]
-        missing = [mu for mu, v in pts if v is None]
+    styles = sample_styles(grid.samples)
+    for sample in grid.samples:
+        st = [grid.res.cell_stats(grid.cells.get((sample, mu), []), column) for mu in grid.mus]
+        missing = [mu for mu, s in zip(grid.mus, st) if s[0] == 0]
         if missing:
             note(f"{column}: {sample} has no value at mu_r = {missing}, left out")
-        pts = [(mu, v) for mu, v in pts if v is not None]
-        if pts:
-            color, marker = styles[sample]
-            ax.plot(*zip(*pts), marker=marker, color=color, lw=1.6, label=sample_label(sample))
+        color, marker = styles[sample]
+        errorbar_line(ax, grid.mus, st, color, marker, sample_label(sample))
     ax.set_xlabel(f"rolling resistance coefficient {MU} [-]")
     ax.set_ylabel(ylabel)
-    ax.set_xticks(study.mus)
-    ax.set_title(title)
+    ax.set_xticks(grid.mus)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     return fig
 
 
-# --- grid figures (samples x mu_r) ---------------------------------------------------------------
+# --- any study -----------------------------------------------------------------------------------
+
+
+def combo_label(res, row, dims):
+    parts = []
+    for d in dims:
+        v = row[d.parameter]
+        parts.append(str(v) if d.parameter == "sample" else f"{d.parameter} = {value_text(v)}")
+    return ", ".join(parts) if parts else "all cases"
+
+
+def metrics_figure(res, dim, metrics, title):
+    """A panel per metric against one numeric dimension; a line per combination of the others."""
+    others = [d for d in res.dimensions if d is not dim and len(d.values) > 1]
+    cells = res.cells()
+    keys = [d.parameter for d in others]
+    groups = (cells.groupby(keys if len(keys) > 1 else keys[0], sort=False) if keys
+              else [((), cells)])
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.0 * len(metrics), 4.6), squeeze=False,
+                             layout="constrained")
+    markers = "osD^vP*X"
+    for ax, m in zip(axes[0], metrics):
+        for i, (_, g) in enumerate(groups):
+            g = g.sort_values(dim.parameter)
+            st = [res.cell_stats(ids, m) for ids in g.cases]
+            label = combo_label(res, g.iloc[0], others)
+            errorbar_line(ax, list(g[dim.parameter]), st, f"C{i % 10}", markers[i % 8], label)
+        ax.set_xlabel(dim.parameter)
+        ax.set_ylabel(metric_label(m))
+        ax.set_xticks(dim.values)
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    if handles:
+        ncol = min(4, len(handles))
+        bottom = (0.25 + 0.22 * math.ceil(len(handles) / ncol)) / fig.get_figheight()
+        fig.get_layout_engine().set(rect=(0, bottom, 1, 1 - bottom))
+        fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    suptitle(fig, title)
+    return fig
+
+
+def generic_curves_figure(res, column, ylabel, title):
+    """A panel per value of the first dimension, a line per cell (mean, band, replicates)."""
+    first = res.dimensions[0]
+    panels = first.values if len(res.dimensions) > 1 else [None]
+    others = [d for d in res.dimensions[1:] if len(d.values) > 1] if panels[0] is not None else \
+        [d for d in res.dimensions if len(d.values) > 1]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.0 * len(panels), 4.0), sharey=True,
+                             squeeze=False, layout="constrained")
+    cells = res.cells()
+    for ax, pv in zip(axes[0], panels):
+        sub = cells if pv is None else cells[cells[first.parameter] == pv]
+        cmap = plt.get_cmap("viridis")
+        drawn = 0
+        for i, (_, row) in enumerate(sub.iterrows()):
+            color = cmap(0.9 * i / max(len(sub) - 1, 1))
+            curves = replicate_curves(res, row.cases, column)
+            drawn += draw_cell_curves(ax, curves, color, combo_label(res, row, others))
+        if not drawn:
+            empty_panel(ax, "no data")
+        if pv is not None:
+            ax.set_title(f"{first.parameter} = {value_text(pv)}")
+        ax.set_xlabel("shear displacement [mm]")
+        ax.grid(alpha=0.3)
+        if drawn:
+            ax.legend(fontsize=7, loc="best")
+    axes[0][0].set_ylabel(ylabel)
+    suptitle(fig, title)
+    return fig
+
+
+# --- grid figures (samples x mu_r, one replicate) -------------------------------------------------
 
 
 def grid_axes(study, panel_w, panel_h, subplot_kw=None, extra_h=0.8):
@@ -325,7 +446,22 @@ def empty_panel(ax, text="no data"):
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
 
 
+class NotDrawn(Exception):
+    """A figure none of whose cases has the file it draws (a committed results folder keeps no
+    case folders): it is not written, so that an earlier figure is not replaced by empty panels."""
+
+
+def require_files(study, *names):
+    """NotDrawn unless some case drawn has all of the files."""
+    for key in study.grid:
+        d = study.case_dir(*key)
+        if d is not None and all((d / n).is_file() for n in names):
+            return
+    raise NotDrawn(f"no case of this figure has {' and '.join(names)} (no case folders?)")
+
+
 def fig_force_chains(study):
+    require_files(study, "final.h5")
     fig, axes = grid_axes(study, 3.2, 2.0)
     snaps = {k: study.snapshot(*k) for k in study.grid}
     forces = [s["normal_force"] for s in snaps.values() if s is not None and len(s["normal_force"])]
@@ -398,6 +534,7 @@ def contact_angles(normals):
 
 
 def fig_fabric_roses(study):
+    require_files(study, "final.h5")
     fig, axes = grid_axes(study, 2.4, 2.6, subplot_kw={"projection": "polar"})
     edges = np.arange(0.0, 181.0, 10.0)
     roses = {}
@@ -436,6 +573,7 @@ def fig_fabric_roses(study):
 
 
 def fig_porosity_maps(study, window=3):
+    require_files(study, "porosity_map.csv")
     fig, axes = grid_axes(study, 3.2, 2.0)
     maps = {}
     for key in study.grid:
@@ -512,67 +650,145 @@ def centres_to_edges(c):
 # --- driver --------------------------------------------------------------------------------------
 
 
-def build_figures(study, map_window=3):
-    """(file stem, function making the figure) for every figure, in paper order."""
-    t = f"{study.name} study"
-    return [
-        ("fig04_shear_stress", lambda: curves_figure(
-            study, "shear_stress_kPa", "shear stress [kPa]",
-            f"Shear stress vs shear displacement ({t}; dots: peaks)", mark_peak=True)),
-        ("fig05_peak_shear_stress", lambda: versus_mu_figure(
-            study, "peak_shear_stress_kPa", "peak shear stress [kPa]",
-            f"Peak shear stress vs {MU} ({t})")),
-        ("fig07_vertical_displacement", lambda: curves_figure(
-            study, "vertical_disp_mm", "vertical displacement [mm] (dilation > 0)",
-            f"Vertical vs shear displacement ({t})")),
-        ("fig08_final_vertical_disp", lambda: versus_mu_figure(
-            study, "final_vertical_disp_mm", "vertical displacement after shearing [mm]",
-            f"Vertical displacement after shearing vs {MU} ({t})")),
-        ("fig09_coordination", lambda: curves_figure(
-            study, "coordination", "coordination number Z = 2 Nc / Np [-]",
-            f"Coordination number vs shear displacement ({t})")),
-        ("fig10_final_coordination", lambda: versus_mu_figure(
-            study, "coordination_final", "coordination number after shearing [-]",
-            f"Coordination number after shearing vs {MU} ({t})")),
-        ("fig11_force_chains", lambda: fig_force_chains(study)),
-        ("fig12_fabric_roses", lambda: fig_fabric_roses(study)),
-        ("fig13_porosity_maps", lambda: fig_porosity_maps(study, map_window)),
-    ]
+def paper_figures(res, replicate, map_window):
+    """(file stem, function making the figure) for the paper's figures, per slice."""
+    out = []
+    for fixed, suffix, text in res.slices({"sample", "rolling_friction"}):
+        grid = PaperGrid(res, fixed, replicate)
+        t = f"{res.name} study" + (f", {text}" if text else "")
+        one = f"replicate {replicate} of each cell, seeds {grid.seeds_text()}"
+        band = uncertainty_note(res, grid.cells.values(), BAND_NOTE)
+        bar = uncertainty_note(res, grid.cells.values(), BAR_NOTE)
+        out += [
+            (f"fig04_shear_stress{suffix}", lambda g=grid, t=t, band=band, bar=bar: curves_figure(
+                g, "shear_stress_kPa", "shear stress [kPa]",
+                f"Shear stress vs shear displacement ({t}; dots: peaks of the means)\n{band}",
+                mark_peak=True)),
+            (f"fig05_peak_shear_stress{suffix}", lambda g=grid, t=t, band=band, bar=bar: versus_mu_figure(
+                g, "peak_shear_stress_kPa", "peak shear stress [kPa]",
+                f"Peak shear stress vs {MU} ({t})\n{bar}")),
+            (f"fig07_vertical_displacement{suffix}", lambda g=grid, t=t, band=band, bar=bar: curves_figure(
+                g, "vertical_disp_mm", "vertical displacement [mm] (dilation > 0)",
+                f"Vertical vs shear displacement ({t})\n{band}")),
+            (f"fig08_final_vertical_disp{suffix}", lambda g=grid, t=t, band=band, bar=bar: versus_mu_figure(
+                g, "final_vertical_disp_mm", "vertical displacement after shearing [mm]",
+                f"Vertical displacement after shearing vs {MU} ({t})\n{bar}")),
+            (f"fig09_coordination{suffix}", lambda g=grid, t=t, band=band, bar=bar: curves_figure(
+                g, "coordination", "coordination number Z = 2 Nc / Np [-]",
+                f"Coordination number vs shear displacement ({t})\n{band}")),
+            (f"fig10_final_coordination{suffix}", lambda g=grid, t=t, band=band, bar=bar: versus_mu_figure(
+                g, "coordination_final", "coordination number after shearing [-]",
+                f"Coordination number after shearing vs {MU} ({t})\n{bar}")),
+            (f"fig11_force_chains{suffix}", lambda g=grid, o=one: titled(
+                fig_force_chains(g), f" ({o})")),
+            (f"fig12_fabric_roses{suffix}", lambda g=grid, o=one: titled(
+                fig_fabric_roses(g), f"\n({o})")),
+            (f"fig13_porosity_maps{suffix}", lambda g=grid, o=one: titled(
+                fig_porosity_maps(g, map_window), f"\n({o})")),
+        ]
+    return out
+
+
+def titled(fig, extra):
+    """Appends text to a figure's title."""
+    st = fig._suptitle
+    if st is not None:
+        suptitle(fig, st.get_text().replace("\n", " ") + extra)
+    return fig
+
+
+def generic_figures(res, metrics, with_curves):
+    """(file stem, function) for the figures of any study."""
+    out = []
+    cases = list(res.cells().cases)
+    n = res.n_text(cases)
+    bar = uncertainty_note(res, cases, BAR_NOTE)
+    band = uncertainty_note(res, cases, BAND_NOTE)
+    for d in res.dimensions:
+        if d.numeric and len(d.values) > 1:
+            out.append((f"metrics_vs_{d.parameter}", lambda d=d: metrics_figure(
+                res, d, metrics, f"{res.name} study: cell means against {d.parameter} ({n}; "
+                f"{bar})")))
+    if with_curves:
+        for column, ylabel, stem in CURVES:
+            out.append((f"curves_{stem}", lambda c=column, y=ylabel: generic_curves_figure(
+                res, c, y, f"{res.name} study: {y.split(' [')[0]} vs shear displacement "
+                f"({band})")))
+    return out
+
+
+def save(fig, out, stem):
+    written = []
+    for ext in ("png", "pdf"):
+        path = out / f"{stem}.{ext}"
+        if ext == "pdf":
+            # No creation date in the PDF: the same data give the same file.
+            fig.savefig(path, dpi=DPI, metadata={"CreationDate": None})
+        else:
+            # A 256-colour palette: a third of the size for the same look (the plots use few
+            # colours; the colour maps have 256 entries).
+            buf = io.BytesIO()
+            fig.savefig(buf, dpi=DPI, format="png")
+            buf.seek(0)
+            Image.open(buf).convert("RGB").quantize(256).save(path, optimize=True)
+        written.append(path)
+    return written
+
+
+def plan(args):
+    """The results and the figures to draw; ResultsError for what cannot be drawn."""
+    res = Results(args.results, parse_where(args.where))
+    res.require_done("draw")
+    if not 1 <= args.replicate <= res.replicates:
+        raise ResultsError(f"--replicate {args.replicate}: study {res.name} has replicates 1 to "
+                           f"{res.replicates}")
+    known = res.metrics()
+    metrics = args.metric or [m for m in DEFAULT_METRICS if m in known]
+    bad = [m for m in metrics if m not in known]
+    if bad:
+        raise ResultsError(f"--metric {', '.join(bad)}: not a numeric key of the cases' "
+                           f"summaries (they have: {', '.join(known)})")
+    paper = res.has("sample", "rolling_friction")
+    figs = generic_figures(res, metrics, with_curves=not paper)
+    if paper:
+        figs += paper_figures(res, args.replicate, args.map_window)
+    return res, figs
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("results", help="study results folder (with study.json)")
+    ap.add_argument("results", help="study results folder (study.json or summary.csv)")
     ap.add_argument("--out", help="output folder (default RESULTS_DIR/figures)")
+    ap.add_argument("--replicate", type=int, default=1, metavar="K",
+                    help="the replicate of each cell shown in Figs. 11-13 (default 1)")
+    ap.add_argument("--where", action="append", default=[], metavar="PARAMETER=VALUE",
+                    help="only the cases at this value of a dimension (repeatable)")
+    ap.add_argument("--metric", action="append", default=[], metavar="NAME",
+                    help="a summary metric for the metrics_vs_* figures (repeatable; default "
+                         + ", ".join(DEFAULT_METRICS) + ")")
     ap.add_argument("--map-window", type=int, default=3, metavar="K",
                     help="fig13: porosity of K x K-cell windows (odd K; 1: the cells; default 3)")
     args = ap.parse_args(argv)
-    study = Study(args.results)
-    out = Path(args.out) if args.out else study.results / "figures"
-    out.mkdir(parents=True, exist_ok=True)
-    for key in ((s, m) for s in study.samples for m in study.mus):
-        if key not in study.grid:
-            note(f"no case for sample {key[0]}, mu_r {key[1]:g} in study.json")
-        elif not (study.results / study.grid[key]).is_dir():
-            note(f"case folder {study.grid[key]} missing")
-    written = []
     if args.map_window < 1 or args.map_window % 2 == 0:
         ap.error("--map-window must be an odd number >= 1")
-    for stem, make in build_figures(study, args.map_window):
-        fig = make()
-        for ext in ("png", "pdf"):
-            path = out / f"{stem}.{ext}"
-            if ext == "pdf":
-                # No creation date in the PDF: the same data give the same file.
-                fig.savefig(path, dpi=DPI, metadata={"CreationDate": None})
-            else:
-                # A 256-colour palette: a third of the size for the same look (the plots use
-                # few colours; the colour maps have 256 entries).
-                buf = io.BytesIO()
-                fig.savefig(buf, dpi=DPI, format="png")
-                buf.seek(0)
-                Image.open(buf).convert("RGB").quantize(256).save(path, optimize=True)
-            written.append(path)
+    try:
+        res, figs = plan(args)
+    except ResultsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else res.path / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    missing = [c for c in res.cases.case if res.summary(c) is None]
+    if missing:
+        note(f"{len(missing)} case(s) without a summary, left out: {', '.join(missing)}")
+    written = []
+    for stem, make in figs:
+        try:
+            fig = make()
+        except NotDrawn as e:
+            note(f"{stem}: not drawn: {e}")
+            continue
+        written += save(fig, out, stem)
         plt.close(fig)
     print("files written:")
     for path in written:

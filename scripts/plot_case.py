@@ -1,0 +1,158 @@
+#!/usr/bin/python3
+"""One direct shear case on one page: shear stress, vertical displacement and coordination number
+against shear displacement, and the specimen after shearing with its force chains.
+
+Usage:
+    /usr/bin/python3 scripts/plot_case.py CASE_DIR [--out STEM]
+
+CASE_DIR is the output folder of `dem run` or a case folder of a study's results (timeseries.csv,
+and final.h5 and summary.json when the case has finished). Writes STEM.png (150 dpi) and STEM.pdf,
+by default CASE_DIR/case.png and CASE_DIR/case.pdf, a 10 x 7.5 inch page of four panels:
+
+    shear stress [kPa]           against shear displacement [mm], the peak marked
+    vertical displacement [mm]   against shear displacement (dilation > 0)
+    coordination number Z        against shear displacement
+    final specimen               the disks of final.h5 (grey), the ball-ball contact forces as
+                                 lines of width proportional to the normal force (red), the walls
+
+A case that is still running is drawn up to its last row, its specimen panel marked as not yet
+available. A folder without a readable timeseries.csv is refused with exit code 2.
+"""
+import argparse
+import io
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import h5py  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
+from matplotlib.collections import EllipseCollection, LineCollection  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import read_csv, read_json  # noqa: E402
+
+DPI = 150
+
+
+def read_final(path):
+    """Disks, contacts and walls of final.h5 in mm and N/m, or None."""
+    try:
+        with h5py.File(path, "r") as f:
+            return {
+                "position": f["particles/position"][:, :2] * 1e3,
+                "radius": f["particles/radius"][:] * 1e3,
+                "segments": (f["contacts/points"][:, :2] * 1e3).reshape(-1, 2, 2),
+                "normal_force": f["contacts/normal_force"][:],
+                "wall_a": f["walls/a"][:] * 1e3,
+                "wall_b": f["walls/b"][:] * 1e3,
+            }
+    except (OSError, KeyError):
+        return None
+
+
+def title_of(case_dir, summary, config):
+    name = (summary or {}).get("case") or (config or {}).get("name") or case_dir.name
+    parts = [str(name)]
+    sample = (config or {}).get("sample", {})
+    if sample.get("name"):
+        parts.append(f"sample {sample['name']} (seed {sample.get('seed', '?')})")
+    mu = ((config or {}).get("contact", {}).get("ball_ball", {}) or {}).get("rolling_friction")
+    if mu is not None:
+        parts.append(f"\u03bc$_r$ = {mu:g}")
+    if (config or {}).get("normal_stress") is not None:
+        parts.append(f"{config['normal_stress'] / 1e3:g} kPa")
+    if summary is None:
+        parts.append("not finished")
+    return ", ".join(parts)
+
+
+def draw(case_dir):
+    """The figure of a case, or SystemExit(2) if it cannot be drawn."""
+    ts = read_csv(case_dir / "timeseries.csv")
+    if ts is None or not len(ts) or "shear_disp_mm" not in ts.columns:
+        raise SystemExit(f"error: {case_dir}: no readable timeseries.csv with shear_disp_mm; "
+                         "nothing to draw (is this a case folder of `dem run`?)")
+    summary = read_json(case_dir / "summary.json")
+    config = read_json(case_dir / "config.resolved.json")
+    fig, axes = plt.subplots(2, 2, figsize=(10.0, 7.5), layout="constrained")
+    u = ts.shear_disp_mm
+    panels = [("shear_stress_kPa", "shear stress [kPa]"),
+              ("vertical_disp_mm", "vertical displacement [mm] (dilation > 0)"),
+              ("coordination", "coordination number Z = 2 Nc / Np [-]")]
+    for ax, (col, label) in zip([axes[0][0], axes[0][1], axes[1][0]], panels):
+        ax.set_xlabel("shear displacement [mm]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        if col not in ts.columns:
+            ax.text(0.5, 0.5, f"no column {col}", transform=ax.transAxes, ha="center")
+            continue
+        ax.plot(u, ts[col], color="C0", lw=1.4)
+    if "shear_stress_kPa" in ts.columns and len(ts) > 1:
+        k = ts.shear_stress_kPa.iloc[1:].idxmax()
+        axes[0][0].plot(u[k], ts.shear_stress_kPa[k], "o", color="C3", ms=5,
+                        label=f"peak {ts.shear_stress_kPa[k]:.1f} kPa at {u[k]:.3f} mm")
+        axes[0][0].legend(fontsize=8)
+    ax = axes[1][1]
+    ax.set_aspect("equal")
+    snap = read_final(case_dir / "final.h5")
+    if snap is None:
+        ax.text(0.5, 0.5, "no final.h5 (the case has not finished)", transform=ax.transAxes,
+                ha="center", va="center", color="0.4")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    else:
+        d = 2 * snap["radius"]
+        ax.add_collection(EllipseCollection(d, d, np.zeros_like(d), units="xy",
+                                            offsets=snap["position"], transOffset=ax.transData,
+                                            facecolors="0.85", edgecolors="0.6", linewidths=0.2,
+                                            rasterized=True))
+        fmax = snap["normal_force"].max() if len(snap["normal_force"]) else 1.0
+        ax.add_collection(LineCollection(snap["segments"],
+                                         linewidths=3.0 * snap["normal_force"] / fmax,
+                                         colors="firebrick", capstyle="round", rasterized=True))
+        segs = np.stack([snap["wall_a"], snap["wall_b"]], axis=1)
+        ax.add_collection(LineCollection(segs, colors="k", linewidths=1.2))
+        pts = np.concatenate([snap["wall_a"], snap["wall_b"]])
+        margin = 0.04 * (pts[:, 0].max() - pts[:, 0].min())
+        ax.set_xlim(pts[:, 0].min() - margin, pts[:, 0].max() + margin)
+        ax.set_ylim(pts[:, 1].min() - margin, pts[:, 1].max() + margin)
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_title(f"after shearing: {len(d)} disks, {len(snap['normal_force'])} contacts\n"
+                     f"(line width: normal force; largest {fmax / 1e3:.2g} kN/m)", fontsize=9)
+    fig.suptitle(title_of(case_dir, summary, config), fontsize=11)
+    return fig
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("case", help="a case folder (dem run --out, or <results>/<case>)")
+    ap.add_argument("--out", help="output file stem (default CASE_DIR/case)")
+    args = ap.parse_args(argv)
+    case_dir = Path(args.case)
+    if not case_dir.is_dir():
+        print(f"error: {case_dir}: no such folder", file=sys.stderr)
+        return 2
+    try:
+        fig = draw(case_dir)
+    except SystemExit as e:
+        print(e, file=sys.stderr)
+        return 2
+    stem = Path(args.out) if args.out else case_dir / "case"
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(f"{stem}.pdf", dpi=DPI, metadata={"CreationDate": None})
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=DPI, format="png")
+    buf.seek(0)
+    Image.open(buf).convert("RGB").quantize(256).save(f"{stem}.png", optimize=True)
+    plt.close(fig)
+    print(f"wrote {stem}.png and {stem}.pdf")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
