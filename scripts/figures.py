@@ -77,8 +77,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results import (Results, ResultsError, mean_interval, parse_where, read_csv,  # noqa: E402
-                     value_text)
+from results import Results, ResultsError, parse_where, read_csv, value_text  # noqa: E402
 
 DPI = 150
 SAMPLE_LABELS = {
@@ -304,12 +303,19 @@ def curves_figure(grid, column, ylabel, title, mark_peak=False):
     return fig
 
 
-def errorbar_line(ax, xs, stats_list, color, marker, label):
-    """Cell means with 95 % error bars (where n >= 2); returns the n of the points drawn."""
+def dodge(values, i, k):
+    """An offset for line i of k, so that error bars at the same x do not hide each other."""
+    span = (max(values) - min(values)) if len(values) > 1 else 1.0
+    return 0.008 * span * (i - 0.5 * (k - 1))
+
+
+def errorbar_line(ax, xs, stats_list, color, marker, label, offset=0.0):
+    """Cell means with 95 % error bars (where n >= 2), drawn `offset` to the right of their x;
+    returns the n of the points drawn."""
     pts = [(x, st) for x, st in zip(xs, stats_list) if st[0] > 0]
     if not pts:
         return []
-    x = np.array([p[0] for p in pts])
+    x = np.array([p[0] for p in pts]) + offset
     m = np.array([p[1][1] for p in pts])
     h = np.array([p[1][3] if p[1][0] > 1 else np.nan for p in pts])
     ns = [p[1][0] for p in pts]
@@ -325,13 +331,14 @@ def versus_mu_figure(grid, column, ylabel, title):
     """One line per sample of a summary value vs mu_r: cell means with 95 % error bars."""
     fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
     styles = sample_styles(grid.samples)
-    for sample in grid.samples:
+    for i, sample in enumerate(grid.samples):
         st = [grid.res.cell_stats(grid.cells.get((sample, mu), []), column) for mu in grid.mus]
         missing = [mu for mu, s in zip(grid.mus, st) if s[0] == 0]
         if missing:
             note(f"{column}: {sample} has no value at mu_r = {missing}, left out")
         color, marker = styles[sample]
-        errorbar_line(ax, grid.mus, st, color, marker, sample_label(sample))
+        errorbar_line(ax, grid.mus, st, color, marker, sample_label(sample),
+                      dodge(grid.mus, i, len(grid.samples)))
     ax.set_xlabel(f"rolling resistance coefficient {MU} [-]")
     ax.set_ylabel(ylabel)
     ax.set_xticks(grid.mus)
@@ -367,7 +374,8 @@ def metrics_figure(res, dim, metrics, title):
             g = g.sort_values(dim.parameter)
             st = [res.cell_stats(ids, m) for ids in g.cases]
             label = combo_label(res, g.iloc[0], others)
-            errorbar_line(ax, list(g[dim.parameter]), st, f"C{i % 10}", markers[i % 8], label)
+            errorbar_line(ax, list(g[dim.parameter]), st, f"C{i % 10}", markers[i % 8], label,
+                          dodge(dim.values, i, len(groups)))
         ax.set_xlabel(dim.parameter)
         ax.set_ylabel(metric_label(m))
         ax.set_xticks(dim.values)
@@ -660,33 +668,41 @@ def paper_figures(res, replicate, map_window):
         band = uncertainty_note(res, grid.cells.values(), BAND_NOTE)
         bar = uncertainty_note(res, grid.cells.values(), BAR_NOTE)
         out += [
-            (f"fig04_shear_stress{suffix}", lambda g=grid, t=t, band=band, bar=bar: curves_figure(
-                g, "shear_stress_kPa", "shear stress [kPa]",
+            (f"fig04_shear_stress{suffix}", later(
+                curves_figure, grid, "shear_stress_kPa", "shear stress [kPa]",
                 f"Shear stress vs shear displacement ({t}; dots: peaks of the means)\n{band}",
                 mark_peak=True)),
-            (f"fig05_peak_shear_stress{suffix}", lambda g=grid, t=t, band=band, bar=bar: versus_mu_figure(
-                g, "peak_shear_stress_kPa", "peak shear stress [kPa]",
+            (f"fig05_peak_shear_stress{suffix}", later(
+                versus_mu_figure, grid, "peak_shear_stress_kPa", "peak shear stress [kPa]",
                 f"Peak shear stress vs {MU} ({t})\n{bar}")),
-            (f"fig07_vertical_displacement{suffix}", lambda g=grid, t=t, band=band, bar=bar: curves_figure(
-                g, "vertical_disp_mm", "vertical displacement [mm] (dilation > 0)",
+            (f"fig07_vertical_displacement{suffix}", later(
+                curves_figure, grid, "vertical_disp_mm",
+                "vertical displacement [mm] (dilation > 0)",
                 f"Vertical vs shear displacement ({t})\n{band}")),
-            (f"fig08_final_vertical_disp{suffix}", lambda g=grid, t=t, band=band, bar=bar: versus_mu_figure(
-                g, "final_vertical_disp_mm", "vertical displacement after shearing [mm]",
+            (f"fig08_final_vertical_disp{suffix}", later(
+                versus_mu_figure, grid, "final_vertical_disp_mm",
+                "vertical displacement after shearing [mm]",
                 f"Vertical displacement after shearing vs {MU} ({t})\n{bar}")),
-            (f"fig09_coordination{suffix}", lambda g=grid, t=t, band=band, bar=bar: curves_figure(
-                g, "coordination", "coordination number Z = 2 Nc / Np [-]",
+            (f"fig09_coordination{suffix}", later(
+                curves_figure, grid, "coordination", "coordination number Z = 2 Nc / Np [-]",
                 f"Coordination number vs shear displacement ({t})\n{band}")),
-            (f"fig10_final_coordination{suffix}", lambda g=grid, t=t, band=band, bar=bar: versus_mu_figure(
-                g, "coordination_final", "coordination number after shearing [-]",
+            (f"fig10_final_coordination{suffix}", later(
+                versus_mu_figure, grid, "coordination_final",
+                "coordination number after shearing [-]",
                 f"Coordination number after shearing vs {MU} ({t})\n{bar}")),
-            (f"fig11_force_chains{suffix}", lambda g=grid, o=one: titled(
-                fig_force_chains(g), f" ({o})")),
-            (f"fig12_fabric_roses{suffix}", lambda g=grid, o=one: titled(
-                fig_fabric_roses(g), f"\n({o})")),
-            (f"fig13_porosity_maps{suffix}", lambda g=grid, o=one: titled(
-                fig_porosity_maps(g, map_window), f"\n({o})")),
+            (f"fig11_force_chains{suffix}", later(
+                lambda g, o: titled(fig_force_chains(g), f" ({o})"), grid, one)),
+            (f"fig12_fabric_roses{suffix}", later(
+                lambda g, o: titled(fig_fabric_roses(g), f"\n({o})"), grid, one)),
+            (f"fig13_porosity_maps{suffix}", later(
+                lambda g, o: titled(fig_porosity_maps(g, map_window), f"\n({o})"), grid, one)),
         ]
     return out
+
+
+def later(fn, *args, **kwargs):
+    """fn(*args, **kwargs), called when the figure is drawn."""
+    return lambda: fn(*args, **kwargs)
 
 
 def titled(fig, extra):

@@ -1,48 +1,86 @@
 #!/usr/bin/python3
-"""REPORT.md for a granshear study: setup, run time, tables, figures, and the paper's conclusions
-checked one by one against the data.
+"""REPORT.md for a granshear study: setup, run time, the replicates and their scatter, tables,
+figures, and, for a study with the paper's dimensions, the paper's conclusions tested one by one
+with their statistics.
 
 Usage:
     /usr/bin/python3 scripts/report.py RESULTS_DIR [--paper-study-file FILE] [--out FILE]
-                                       [--figures DIR]
+                                       [--figures DIR] [--repeat DIR ...]
+                                       [--where PARAMETER=VALUE ...]
 
-RESULTS_DIR is a results folder of `dem study run` whose cases have a `sample` and a
-`rolling_friction` parameter (study.json, summary.csv, pivot_*.csv, <case>/summary.json,
-config.resolved.json, timing.json, status.json, provenance.json, final.h5). The report goes to
+RESULTS_DIR is a results folder of `dem study run` (or a committed one: summary.csv and
+timeseries/ only), read by scripts/results.py: any dimensions, any replicates. The report goes to
 --out (default RESULTS_DIR/REPORT.md) and links the PNGs of --figures (default
-RESULTS_DIR/figures, made by scripts/figures.py). --paper-study-file (default studies/paper.json
-of this repository, if present) is the study that reproduces the paper at full size; the report
-compares this study's setup with it, and takes the paper's particle counts from its sample
-library.
+RESULTS_DIR/figures, made by scripts/figures.py). --where keeps the cases at a value of a
+dimension (repeatable).
 
-Each claim of the paper (the abstract and the three numbered conclusions) is tested on the data
-with a stated rule and gets a verdict: "reproduced", "partly reproduced" or "not reproduced"
-("not evaluated" only when the data needed are missing). A trend over mu_r is "reproduced" when
-it is strictly monotonic for every sample, "not reproduced" when no sample shows it even overall
-(last value beyond the first and Spearman rank correlation of the right sign), and "partly
-reproduced" otherwise; a comparison between samples counts the mu_r values where it holds (all,
-none, or some). Every verdict short of "reproduced" comes with a computed "Likely reason", marked
-for the maintainers to confirm or edit. Reading final.h5 needs h5py; without it the force chain
-claims are "not evaluated".
+Every study gets the setup, the run time, the replicates with the scatter between them, the tables
+of cells.csv and summary.csv, and its figures. A study with the dimensions `sample` and
+`rolling_friction` also gets the paper's claims (the abstract and the three numbered conclusions),
+each tested on the data, once per combination of the values of any further dimensions.
+--paper-study-file (default studies/paper.json of this repository, if present) is the study that
+reproduces the paper at full size; the report compares this study's setup with it and takes the
+paper's particle counts from its sample library.
+
+The tests (the numbers of each are in the report):
+- a trend over mu_r within a sample is paired by seed: for each seed (replicate) with a case at
+  every mu_r, the least-squares slope of the value against mu_r, times the mu_r range, is the
+  seed's fitted change over the range; the estimate is the mean over the seeds, with its 95 %
+  Student t interval (n - 1 degrees of freedom, n seeds). The cases of one seed share their
+  specimen, so the pairing removes the specimen's own scatter from the comparison. The steps
+  between neighbouring mu_r are shown paired the same way.
+- a comparison between samples is Welch's t-test (unequal variances, Welch-Satterthwaite degrees
+  of freedom) on each seed's mean over mu_r (specimens of different samples are independent), and
+  for detail at each mu_r.
+- a comparison within each case (inside against outside the shear band) is a one-sample t
+  interval of each seed's mean difference over mu_r.
+Each effect gets a verdict: "reproduced" (in the paper's direction, the 95 % interval excluding
+zero), "contradicted" (the opposite direction, excluding zero) or "not resolved" (the interval
+includes zero; the report gives the interval's half-width, the smallest effect these data could
+have resolved). With one replicate (n = 1) there is no interval: the effect is "not resolved
+(n = 1)", with the observed number. A claim tested on several effects (one per sample, or per
+pair of samples) is "reproduced" if all are, "contradicted" if some are and none is reproduced,
+"partly reproduced" if some but not all are reproduced, and "not resolved" if none is resolved
+("not evaluated" when the data it needs are missing). Every verdict short of "reproduced" comes
+with a computed "Likely reason", for the maintainers to confirm or edit.
+
+--repeat DIR: a results folder holding some of the same cases run again (another build or
+session, the same seeds). Their differences are reported as a scatter estimate (rounding
+differences between builds grow, through the chaotic dynamics of a packing, into another
+realisation of the same test), side by side with the scatter between seeds; they are not counted
+as replicates, since each repeats a seed the study already has and the comparisons paired by seed
+would count it twice. With n = 1 the repeat scatter gives the smallest difference that two
+single runs could resolve.
+
+Reading final.h5 needs h5py; without it the force chain claims are "not evaluated". The script
+refuses, with a message and exit code 2, what it cannot judge: a folder without study.json or
+summary.csv, no case with a summary, an unknown --where parameter or value, a missing --repeat
+folder.
 """
 import argparse
 import datetime
-import json
+import math
 import os
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 try:
     import h5py
 except ImportError:  # the force chain checks are then "not evaluated"
     h5py = None
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results import (Results, ResultsError, mean_interval, parse_where, read_json,  # noqa: E402
+                     value_text)
+
 REPO = Path(__file__).resolve().parent.parent
-REPRODUCED, PARTLY, NOT, NOT_EVALUATED = ("reproduced", "partly reproduced", "not reproduced",
-                                          "not evaluated")
+REPRODUCED, PARTLY, CONTRADICTED, NOT_RESOLVED, NOT_EVALUATED = (
+    "reproduced", "partly reproduced", "contradicted", "not resolved", "not evaluated")
+VERDICTS = (REPRODUCED, PARTLY, CONTRADICTED, NOT_RESOLVED, NOT_EVALUATED)
 SAMPLE_LABELS = {"fine": "Sample 1 (fine)", "coarse": "Sample 2 (coarse)",
                  "sample3": "Sample 3"}
 # The paper's values (Table 1, Table 2 and the protocol), in the units of config.resolved.json.
@@ -55,7 +93,7 @@ PAPER_SETUP = {
 }
 PAPER_PARTICLES = {"fine": 15561, "coarse": 3865, "sample3": 22789}
 PAPER_MU = [0.0, 0.1, 0.2, 0.3, 0.4]
-FIGURES = [
+PAPER_FIGURES = [
     ("fig04_shear_stress", "Fig. 4: shear stress vs shear displacement"),
     ("fig05_peak_shear_stress", "Fig. 5: peak shear stress vs mu_r"),
     ("fig07_vertical_displacement", "Fig. 7: vertical vs shear displacement"),
@@ -66,16 +104,23 @@ FIGURES = [
     ("fig12_fabric_roses", "Fig. 12: contact normal fabric after shearing"),
     ("fig13_porosity_maps", "Fig. 13: porosity after shearing"),
 ]
+GENERIC_CURVES = [("curves_shear_stress", "shear stress vs shear displacement, per cell"),
+                  ("curves_vertical_displacement", "vertical vs shear displacement, per cell"),
+                  ("curves_coordination", "coordination number vs shear displacement, per cell")]
+# The metrics of the tables and of the scatter section (those the cases have).
+HEADLINE = [("peak_shear_stress_kPa", "peak tau [kPa]"),
+            ("residual_shear_stress_kPa", "residual tau [kPa]"),
+            ("final_vertical_disp_mm", "final dy [mm]"),
+            ("coordination_final", "Z final"),
+            ("porosity_shear_band", "porosity band"),
+            ("porosity_consolidated", "porosity consolidated")]
+REPEAT_KEYS = [("peak_shear_stress_kPa", "peak tau [kPa]"),
+               ("final_vertical_disp_mm", "final dy [mm]"),
+               ("coordination_final", "Z final"),
+               ("porosity_consolidated", "porosity consolidated")]
 
 
 # --- small helpers -------------------------------------------------------------------------------
-
-
-def read_json(path):
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, ValueError):
-        return None
 
 
 def fmt(v, digits=4):
@@ -90,6 +135,12 @@ def fmt(v, digits=4):
             return fmt(int(v))
         return f"{v:.{digits}g}"
     return str(v)
+
+
+def signed(v, digits=3):
+    if v is None or not np.isfinite(v):
+        return "-"
+    return ("+" if v >= 0 else "") + fmt(float(v), digits)
 
 
 def md_table(header, rows):
@@ -123,130 +174,217 @@ def sentences(*parts):
     return " ".join(out)
 
 
-def spearman(x, y):
-    rx, ry = pd.Series(x).rank().to_numpy(), pd.Series(y).rank().to_numpy()
-    if rx.std() == 0 or ry.std() == 0:
-        return 0.0
-    return float(np.corrcoef(rx, ry)[0, 1])
+def label(s):
+    return SAMPLE_LABELS.get(s, str(s))
+
+
+def mean_pm(st, digits=4):
+    """'mean +- half-width (n)' of a mean_interval tuple; '-' without values."""
+    n, m, _, h, _, _ = st
+    if n == 0:
+        return "-"
+    if n == 1:
+        return f"{fmt(m, digits)} (n = 1)"
+    return f"{fmt(m, digits)} \u00b1 {fmt(h, 2)} (n = {n})"
+
+
+# --- statistics ----------------------------------------------------------------------------------
+
+
+class Effect:
+    """One tested effect: an estimate, its 95 % interval, n and the test; its verdict against the
+    paper's direction (+1: the paper says positive, -1: negative)."""
+
+    def __init__(self, what, estimate, low, high, n, test, direction, df=None, sd=None,
+                 digits=3):
+        self.what, self.estimate, self.low, self.high = what, estimate, low, high
+        self.n, self.test, self.direction, self.df, self.sd = n, test, direction, df, sd
+        self.digits = digits
+        if estimate is None or not np.isfinite(estimate):
+            self.verdict = NOT_EVALUATED
+        elif low is None or not np.isfinite(low):
+            self.verdict = NOT_RESOLVED
+        elif direction * low > 0 and direction * high > 0:
+            self.verdict = REPRODUCED
+        elif direction * low < 0 and direction * high < 0:
+            self.verdict = CONTRADICTED
+        else:
+            self.verdict = NOT_RESOLVED
+
+    @property
+    def half_width(self):
+        return None if self.low is None or not np.isfinite(self.low) else \
+            0.5 * (self.high - self.low)
+
+    def interval_text(self):
+        d = self.digits
+        if self.verdict == NOT_EVALUATED:
+            return "-"
+        if self.half_width is None:
+            return f"{signed(self.estimate, d)} (n = {self.n_text()}, no interval)"
+        return (f"{signed(self.estimate, d)} [{signed(self.low, d)}, {signed(self.high, d)}] "
+                f"(n = {self.n_text()})")
+
+    def n_text(self):
+        return " + ".join(str(x) for x in self.n) if isinstance(self.n, tuple) else str(self.n)
+
+    def verdict_text(self):
+        if self.verdict == NOT_RESOLVED and self.half_width is None:
+            side = ("in the paper's direction" if self.direction * self.estimate > 0 else
+                    "against the paper's direction" if self.direction * self.estimate < 0 else
+                    "zero")
+            return f"not resolved (n = 1; {side})" if self._n_min() <= 1 else NOT_RESOLVED
+        if self.verdict == NOT_RESOLVED:
+            return f"not resolved (resolvable: \u00b1{fmt(self.half_width, 2)})"
+        return self.verdict
+
+    def _n_min(self):
+        return min(self.n) if isinstance(self.n, tuple) else self.n
+
+
+def one_sample_effect(what, values, direction, test, digits=3):
+    """The mean of per-seed values with its Student t interval."""
+    n, m, sd, _, lo, hi = mean_interval(values)
+    return Effect(what, m if n else None, lo, hi, n, test, direction, df=n - 1 if n > 1 else None,
+                  sd=sd, digits=digits)
+
+
+def welch_effect(what, a, b, direction, test, digits=3):
+    """mean(a) - mean(b) with Welch's 95 % interval (Welch-Satterthwaite degrees of freedom)."""
+    a = np.asarray([x for x in a if np.isfinite(x)], float)
+    b = np.asarray([x for x in b if np.isfinite(x)], float)
+    if not len(a) or not len(b):
+        return Effect(what, None, None, None, (len(a), len(b)), test, direction)
+    d = float(a.mean() - b.mean())
+    if len(a) < 2 or len(b) < 2:
+        return Effect(what, d, None, None, (len(a), len(b)), test, direction, digits=digits)
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    se = math.sqrt(va + vb)
+    if se == 0:
+        df = len(a) + len(b) - 2
+    else:
+        df = (va + vb) ** 2 / (va ** 2 / (len(a) - 1) + vb ** 2 / (len(b) - 1))
+    h = float(stats.t.ppf(0.975, df)) * se
+    e = Effect(what, d, d - h, d + h, (len(a), len(b)), test, direction, df=df, digits=digits)
+    if se > 0:  # the same test as scipy's, for the p-value
+        e.p = float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    return e
 
 
 def combine(verdicts):
+    """A claim's verdict from those of its effects (see the module's docstring)."""
     v = [x for x in verdicts if x != NOT_EVALUATED]
     if not v:
         return NOT_EVALUATED
     if all(x == REPRODUCED for x in v):
         return REPRODUCED
-    if all(x == NOT for x in v):
-        return NOT
-    return PARTLY
+    if any(x == REPRODUCED for x in v):
+        return PARTLY
+    if any(x == CONTRADICTED for x in v):
+        return CONTRADICTED
+    return NOT_RESOLVED
 
 
-# --- the data of a study -------------------------------------------------------------------------
+def seeds_needed(est, sd, n_max=1000):
+    """The smallest n whose 95 % t interval half-width t(0.975; n - 1) sd / sqrt(n) is below
+    |est| (the seeds that an effect of this size and scatter would need), or None."""
+    if not est or sd is None or not np.isfinite(sd) or sd == 0:
+        return None
+    for n in range(2, n_max + 1):
+        if stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n) < abs(est):
+            return n
+    return None
 
 
-class StudyData:
-    """Everything the report reads, by sample and mu_r."""
+# --- the paper's grid of one slice ---------------------------------------------------------------
 
-    def __init__(self, results):
-        self.results = Path(results)
-        self.meta = read_json(self.results / "study.json")
-        if not self.meta or not self.meta.get("cases"):
-            raise SystemExit(f"error: {self.results}/study.json: missing or without cases")
-        cases = self.meta["cases"]
-        if any("sample" not in c["params"] or "rolling_friction" not in c["params"]
-               for c in cases):
-            raise SystemExit("error: the cases need both a 'sample' and a 'rolling_friction' "
-                             "parameter")
-        self.name = self.meta.get("name", self.results.name)
-        self.study_file = read_json(self.meta["file"]) if self.meta.get("file") else None
-        order = {d["parameter"]: d["values"] for d in (self.study_file or {}).get("matrix", [])
-                 if isinstance(d, dict) and "parameter" in d}
-        samples = []
-        for c in cases:
-            if c["params"]["sample"] not in samples:
-                samples.append(c["params"]["sample"])
-        if "sample" in order:
-            samples.sort(key=lambda s: order["sample"].index(s) if s in order["sample"] else 99)
-        self.samples = samples
-        self.mus = sorted({float(c["params"]["rolling_friction"]) for c in cases})
-        self.other_params = sorted({k for c in cases for k in c["params"]} -
-                                   {"sample", "rolling_friction"})
-        first = {k: next(c["params"][k] for c in cases if k in c["params"])
-                 for k in self.other_params}
-        self.grid = {}
-        for c in cases:
-            p = c["params"]
-            if all(p.get(k) == v for k, v in first.items()):
-                self.grid[(p["sample"], float(p["rolling_friction"]))] = c["id"]
-        self.fixed_other = first
-        self.summary_csv = self._read_csv("summary.csv")
-        self.case_summary = {cid: read_json(self.results / cid / "summary.json")
-                             for cid in self.grid.values()}
-        self.timing = {cid: read_json(self.results / cid / "timing.json")
-                       for cid in self.grid.values()}
-        self.status = {cid: read_json(self.results / cid / "status.json")
-                       for cid in self.grid.values()}
-        self.done = [cid for cid, s in self.case_summary.items() if s]
-        self.config = next((read_json(self.results / cid / "config.resolved.json")
-                            for cid in self.done), None) or {}
-        self.provenances = {cid: read_json(self.results / cid / "provenance.json") or {}
-                            for cid in self.done}
-        self.provenance = next((v for v in self.provenances.values() if v), None) or {}
+
+class PaperData:
+    """The cases of one slice of a study (fixed values of the dimensions other than sample and
+    rolling_friction) by sample, rolling coefficient and seed: every replicate."""
+
+    def __init__(self, res, fixed):
+        self.res, self.fixed = res, fixed
+        df = res.cases_where(fixed)
+        self.samples = [s for s in res.dimension("sample").values if s in set(df["sample"])]
+        self.mus = sorted(set(df["rolling_friction"]))
+        self.cells = {}
+        for (s, m), g in df.groupby(["sample", "rolling_friction"], sort=False):
+            self.cells[(s, float(m))] = list(g.sort_values("replicate").case)
+        self.cases = [c for c in df.case]
+        self.done = [c for c in self.cases if res.summary(c) is not None]
+        seeds = {}
+        for _, r in df.iterrows():  # the pairing key: the seed, else the replicate number
+            ok = r.seed is not None and not (isinstance(r.seed, float) and math.isnan(r.seed))
+            seeds[r.case] = r.seed if ok else f"replicate {r.replicate}"
+        self.seed_of = seeds
+        self.config = next((c for c in (res.case_json(x, "config.resolved.json")
+                                        for x in self.done) if c), None) or {}
         self._chains = {}
 
-    def _read_csv(self, name):
-        try:
-            return pd.read_csv(self.results / name)
-        except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
-            return None
+    def value(self, case, key):
+        """A case's value: a summary key, or a function of the case id."""
+        v = key(case) if callable(key) else self.res.value(case, key)
+        return None if v is None or not np.isfinite(v) else float(v)
 
-    def summary(self, sample, mu):
-        return self.case_summary.get(self.grid.get((sample, mu))) or None
-
-    def get(self, sample, mu, key):
-        """A value of <case>/summary.json (dotted key), else of summary.csv, else None."""
-        s = self.summary(sample, mu)
-        v = s
-        for part in key.split("."):
-            v = v.get(part) if isinstance(v, dict) else None
-        if v is None and self.summary_csv is not None and key in self.summary_csv.columns:
-            row = self.summary_csv[self.summary_csv["case"] == self.grid.get((sample, mu))]
-            v = row[key].iloc[0] if len(row) else None
-        return None if v is None else float(v)
-
-    def series(self, key_or_fn):
-        """{sample: array over self.mus} of a summary key or of fn(sample, mu); NaN if missing."""
-        fn = key_or_fn if callable(key_or_fn) else (lambda s, m: self.get(s, m, key_or_fn))
+    def by_seed(self, sample, key):
+        """{seed: array over self.mus} of a sample's values (NaN where missing)."""
         out = {}
-        for s in self.samples:
-            vals = [fn(s, m) if (s, m) in self.grid else None for m in self.mus]
-            out[s] = np.array([np.nan if v is None else v for v in vals], dtype=float)
+        for j, m in enumerate(self.mus):
+            for c in self.cells.get((sample, m), []):
+                v = self.value(c, key)
+                if v is None:
+                    continue
+                out.setdefault(self.seed_of[c], np.full(len(self.mus), np.nan))[j] = v
         return out
 
-    def timeseries(self, sample, mu):
-        cid = self.grid.get((sample, mu))
-        for path in (self.results / "timeseries" / f"{cid}.csv",
-                     self.results / str(cid) / "timeseries.csv"):
-            try:
-                return pd.read_csv(path)
-            except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
-                continue
+    def complete_seeds(self, sample, key):
+        """The seeds with a value at every mu_r, and how many seeds were left out."""
+        bs = self.by_seed(sample, key)
+        full = {s: v for s, v in bs.items() if np.all(np.isfinite(v))}
+        return full, len(bs) - len(full)
+
+    def cell_values(self, sample, mu, key):
+        return [v for c in self.cells.get((sample, mu), [])
+                if (v := self.value(c, key)) is not None]
+
+    def cell_stats(self, sample, mu, key):
+        return mean_interval(self.cell_values(sample, mu, key))
+
+    def means(self, key):
+        """{sample: array over self.mus of the cell means} (NaN where no value)."""
+        return {s: np.array([self.cell_stats(s, m, key)[1] for m in self.mus])
+                for s in self.samples}
+
+    def first(self, sample, key):
+        """The value of the first case of a sample that has one."""
+        for m in self.mus:
+            for c in self.cells.get((sample, m), []):
+                v = self.value(c, key)
+                if v is not None:
+                    return v
         return None
 
-    def chains(self, sample, mu):
-        """Force chain measures of <case>/final.h5 (None if unreadable)."""
-        key = (sample, mu)
-        if key not in self._chains:
-            self._chains[key] = self._read_chains(sample, mu)
-        return self._chains[key]
+    def all_values(self, sample, key):
+        return [v for m in self.mus for v in self.cell_values(sample, m, key)]
 
-    def _read_chains(self, sample, mu):
-        cid, s = self.grid.get((sample, mu)), self.summary(sample, mu)
-        cfg = read_json(self.results / str(cid) / "config.resolved.json")
-        if h5py is None or not s or not cfg:
+    def timeseries(self, case):
+        return self.res.timeseries(case)
+
+    def chains(self, case):
+        """Force chain measures of <case>/final.h5 (None if unreadable)."""
+        if case not in self._chains:
+            self._chains[case] = self._read_chains(case)
+        return self._chains[case]
+
+    def _read_chains(self, case):
+        s = self.res.summary(case)
+        cfg = self.res.case_json(case, "config.resolved.json")
+        d = self.res.case_dir(case)
+        if h5py is None or not s or not cfg or d is None or "stages" not in s:
             return None
         try:
-            with h5py.File(self.results / cid / "final.h5", "r") as f:
+            with h5py.File(d / "final.h5", "r") as f:
                 fn = f["contacts/normal_force"][:]
                 cp = f["contacts/contact_point"][:, :2] * 1e3
                 n = f["contacts/normal"][:, :2]
@@ -282,143 +420,149 @@ class StudyData:
 class Check:
     """One claim of the paper tested on the data."""
 
-    def __init__(self, cid, claim, rule, verdict, evidence, reason=""):
+    def __init__(self, cid, claim, rule, effects, evidence, reason=""):
         self.cid, self.claim, self.rule = cid, claim, rule
-        self.verdict, self.evidence, self.reason = verdict, evidence, reason
-        self.key_numbers = ""
+        self.effects, self.evidence, self.reason = effects, evidence, reason
+        self.verdict = combine(e.verdict for e in effects)
+        self.metric = None  # the summary key tested, if one (for the repeat runs' scatter)
+        self.key_numbers = "; ".join(f"{e.what}: {e.interval_text()} {e.verdict_text()}"
+                                     for e in effects) or "data missing"
 
     def markdown(self):
         out = [f"#### {self.cid}. {self.claim}", "",
-               f"**Verdict: {self.verdict}.** Rule: {self.rule}", "", self.evidence, ""]
-        if self.verdict not in (REPRODUCED,):
+               f"**Verdict: {self.verdict}.** Test: {self.rule}", "", self.evidence, ""]
+        if self.verdict != REPRODUCED:
             out += [f"Likely reason (computed; maintainers, confirm or edit): {self.reason}", ""]
         return "\n".join(out)
+
+
+def effects_table(effects, head="effect"):
+    return md_table([head, "estimate [95 % interval] (n)", "test", "verdict"],
+                    [[e.what, e.interval_text(), e.test, e.verdict_text()] for e in effects])
 
 
 def mu_header(data):
     return [f"mu_r = {m:g}" for m in data.mus]
 
 
-def trend_check(data, cid, claim, values, direction, what, digits=4):
-    """values: {sample: array over mu}; direction +1 (increase) or -1 (decrease)."""
-    rows, scores, against = [], [], []
-    for s in data.samples:
-        v = values[s]
-        ok = np.isfinite(v)
-        x, y = np.array(data.mus)[ok], v[ok]
-        if len(y) < 2:
-            rows.append([label(s)] + [fmt(a, digits) for a in v] + ["-", "-", "too few cases"])
-            continue
-        d = np.diff(y) * direction
-        against += [(abs(d[k]), f"{label(s)} mu_r {x[k]:g} -> {x[k + 1]:g}: "
-                     f"{fmt(y[k + 1] - y[k], 3)}") for k in range(len(d)) if d[k] <= 0]
-        score = 2 if np.all(d > 0) else (1 if (y[-1] - y[0]) * direction > 0 and
-                                         spearman(x, y) * direction > 0 else 0)
-        scores.append(score)
-        rows.append([label(s)] + [fmt(a, digits) for a in v] +
-                    [fmt(y[-1] - y[0], 3), f"{spearman(x, y):+.2f}",
-                     ["no", "overall, not monotonic", "monotonic"][score]])
-    if not scores:
-        verdict = NOT_EVALUATED
-    elif min(scores) == 2:
-        verdict = REPRODUCED
-    elif max(scores) == 0:
-        verdict = NOT
-    else:
-        verdict = PARTLY
+def trend_check(data, cid, claim, key, direction, what, digits=4):
+    """A trend over mu_r within each sample, paired by seed (see the module's docstring)."""
     word = "increase" if direction > 0 else "decrease"
-    header = ["sample"] + mu_header(data) + ["last - first", "Spearman", f"{word}s?"]
-    rule = (f"{what} must {word} strictly with mu_r for every sample (overall {word}: last "
-            f"beyond first and Spearman rank correlation {'> 0' if direction > 0 else '< 0'}).")
-    evidence = md_table(header, rows)
-    if against:
-        evidence += "\n\nSteps against the trend: " + "; ".join(t for _, t in against) + "."
-    c = Check(cid, claim, rule, verdict, evidence)
-    c.key_numbers = "; ".join(f"{label(s)}: {fmt(values[s][0], 3)} -> {fmt(values[s][-1], 3)}"
-                              for s in data.samples)
-    c.largest_reversal = max((a for a, _ in against), default=0.0)
+    span = data.mus[-1] - data.mus[0] if len(data.mus) > 1 else 0.0
+    effects, rows, steps = [], [], []
+    dropped = []
+    for s in data.samples:
+        full, left_out = data.complete_seeds(s, key)
+        if left_out:
+            dropped.append(f"{label(s)}: {left_out} seed(s) without a case at every mu_r")
+        means = [mean_pm(data.cell_stats(s, m, key), digits) for m in data.mus]
+        if len(data.mus) < 2:
+            effects.append(Effect(label(s), None, None, None, 0, "-", direction))
+            rows.append([label(s)] + means + ["-", "-"])
+            continue
+        changes = [np.polyfit(data.mus, v, 1)[0] * span for v in full.values()]
+        e = one_sample_effect(label(s), changes, direction, "per-seed slope x range, t",
+                              digits=3)
+        effects.append(e)
+        rows.append([label(s)] + means + [e.interval_text(), e.verdict_text()])
+        for j in range(len(data.mus) - 1):
+            d = [v[j + 1] - v[j] for v in full.values()]
+            st = one_sample_effect("", d, direction, "paired t", digits=3)
+            steps.append((label(s), f"{data.mus[j]:g} -> {data.mus[j + 1]:g}", st))
+    rule = (f"{what} must {word} with mu_r in every sample. Per sample, the change over mu_r "
+            f"{data.mus[0]:g} to {data.mus[-1]:g} fitted per seed (least-squares slope x range), "
+            "mean over the seeds with its 95 % Student t interval (paired by seed).")
+    evidence = md_table(["sample"] + mu_header(data) + [f"fitted change {data.mus[0]:g} -> "
+                                                         f"{data.mus[-1]:g}", "verdict"], rows)
+    if steps:
+        against = [f"{s} {m}: {st.interval_text()}" for s, m, st in steps
+                   if st.verdict == CONTRADICTED]
+        evidence += ("\n\nSteps between neighbouring mu_r, paired by seed: " + "; ".join(
+            f"{s} {m} {st.interval_text()}" for s, m, st in steps) + ".")
+        if against:
+            evidence += " Steps against the trend, excluding zero: " + "; ".join(against) + "."
+    if dropped:
+        evidence += "\n\nLeft out of the pairing: " + "; ".join(dropped) + "."
+    c = Check(cid, claim, rule, effects, evidence)
+    c.steps = steps
+    c.metric = key if isinstance(key, str) else None
     return c
 
 
-def compare_check(data, cid, claim, values, pairs, what, digits=4):
-    """pairs: [(a, relation, b)] with relation ">" or "<", to hold at each mu_r."""
-    rows, hits, total, keys = [], 0, 0, []
+def gains_check(data, cid, claim, key):
+    """The gain in peak stress per step of mu_r gets smaller: per seed, the gain over the first
+    half of the mu_r range minus that over the last half, which the paper says is > 0."""
+    effects, rows = [], []
+    h = (len(data.mus) - 1) // 2
+    for s in data.samples:
+        full, _ = data.complete_seeds(s, key)
+        if h < 1:
+            effects.append(Effect(label(s), None, None, None, 0, "-", +1))
+            continue
+        d = [(v[h] - v[0]) - (v[-1] - v[-1 - h]) for v in full.values()]
+        e = one_sample_effect(label(s), d, +1, "paired t over seeds", digits=3)
+        effects.append(e)
+        inc = np.diff(data.means(key)[s])
+        rows.append([label(s), ", ".join(signed(x, 3) for x in inc), e.interval_text(),
+                     e.verdict_text()])
+    rule = ("each further step of mu_r must add less peak stress: per seed, the gain over the "
+            f"first half of the mu_r range (mu_r {data.mus[0]:g} to {data.mus[h]:g}) minus the "
+            f"gain over the last half ({data.mus[-1 - h]:g} to {data.mus[-1]:g}), mean over the "
+            "seeds with its 95 % t interval, must be > 0." if h >= 1 else
+            "needs at least three values of mu_r.")
+    c = Check(cid, claim, rule, effects,
+              md_table(["sample", "steps of the cell means [kPa]", "first half - last half [kPa]",
+                        "verdict"], rows) if rows else "Fewer than three values of mu_r.")
+    return c
+
+
+def compare_check(data, cid, claim, key, pairs, what, digits=4):
+    """pairs: [(a, relation, b)], relation ">" or "<": Welch on the per-seed means over mu_r,
+    and at each mu_r for detail."""
+    effects, rows = [], []
     for a, rel, b in pairs:
         if a is None or b is None:
             continue
-        va, vb = values[a], values[b]
-        ok = np.isfinite(va) & np.isfinite(vb)
-        holds = ((va > vb) if rel == ">" else (va < vb)) & ok
-        hits += int(holds.sum())
-        total += int(ok.sum())
-        keys.append(f"{label(a)} {rel} {label(b)} at {int(holds.sum())}/{int(ok.sum())}")
-        rows.append([f"{label(a)} {rel} {label(b)}"] +
-                    [f"{fmt(x, digits)} vs {fmt(y, digits)} ({'yes' if h else 'no'})"
-                     if o else "-" for x, y, h, o in zip(va, vb, holds, ok)] +
-                    [f"{int(holds.sum())}/{int(ok.sum())}"])
-    verdict = (NOT_EVALUATED if total == 0 else REPRODUCED if hits == total else
-               NOT if hits == 0 else PARTLY)
-    rule = f"{what} must hold at every mu_r (holds at {hits} of {total})."
-    c = Check(cid, claim, rule, verdict, md_table(["comparison"] + mu_header(data) + ["holds"],
-                                                  rows) if rows else "The samples are missing.")
-    c.key_numbers = "; ".join(keys) + " mu_r values" if keys else "samples missing"
-    return c
-
-
-def label(s):
-    return SAMPLE_LABELS.get(s, str(s))
-
-
-def gains_check(data, cid, claim, peak):
-    """The gain in peak stress per step of mu_r gets smaller: the first half of the mu_r range
-    gives more than the second half (and, for a full reproduction, the steps never grow)."""
-    rows, scores = [], []
-    for s in data.samples:
-        v = peak[s]
-        if not np.all(np.isfinite(v)) or len(v) < 3:
-            rows.append([label(s), "-", "-", "-", "missing cases"])
-            continue
-        inc = np.diff(v)
-        h = len(inc) // 2
-        first, second = inc[:h].sum(), inc[-h:].sum()
-        score = 2 if np.all(np.diff(inc) <= 0) else (1 if first > second else 0)
-        scores.append(score)
-        rows.append([label(s), ", ".join(f"{x:+.1f}" for x in inc), fmt(first, 3),
-                     fmt(second, 3), ["no", "first half > second half", "every step smaller"]
-                     [score]])
-    verdict = (NOT_EVALUATED if not scores else REPRODUCED if min(scores) == 2 else
-               NOT if max(scores) == 0 else PARTLY)
-    h = (len(data.mus) - 1) // 2
-    rule = ("the steps of peak stress between neighbouring mu_r must shrink (every step no larger "
-            "than the one before: reproduced; the gain over the first half of the mu_r range "
-            f"(mu_r {data.mus[0]:g} to {data.mus[h]:g}) larger than over the last half "
-            f"({data.mus[-1 - h]:g} to {data.mus[-1]:g}): partly).")
-    c = Check(cid, claim, rule, verdict,
-              md_table(["sample", "steps [kPa]", "gain, first half [kPa]",
-                        "gain, last half [kPa]", "diminishing?"], rows))
-    c.key_numbers = "; ".join(f"{r[0]}: {r[1]}" for r in rows)
-    return c
-
-
-def pairwise_case_check(data, cid, claim, a_key, b_key, what):
-    """In how many cases does value a exceed value b (both per case)?"""
-    rows, hits, total = [], 0, 0
-    for s in data.samples:
+        direction = +1 if rel == ">" else -1
+        fa, _ = data.complete_seeds(a, key)
+        fb, _ = data.complete_seeds(b, key)
+        e = welch_effect(f"{label(a)} - {label(b)}", [v.mean() for v in fa.values()],
+                         [v.mean() for v in fb.values()], direction,
+                         "Welch t on per-seed means over mu_r", digits=3)
+        effects.append(e)
         cells = []
         for m in data.mus:
-            a, b = a_key(s, m), b_key(s, m)
-            if a is None or b is None:
-                cells.append("-")
-                continue
-            total += 1
-            hits += a > b
-            cells.append(f"{a:+.4f} vs {b:+.4f} ({'yes' if a > b else 'no'})")
-        rows.append([label(s)] + cells)
-    verdict = (NOT_EVALUATED if total == 0 else REPRODUCED if hits == total else
-               NOT if hits == 0 else PARTLY)
-    c = Check(cid, claim, f"{what} (holds in {hits} of {total} cases).", verdict,
-              md_table(["sample"] + mu_header(data), rows))
-    c.key_numbers = f"holds in {hits}/{total} cases"
+            w = welch_effect("", data.cell_values(a, m, key), data.cell_values(b, m, key),
+                             direction, "Welch t", digits=3)
+            mark = f" {w.verdict}" if w.verdict in (REPRODUCED, CONTRADICTED) else ""
+            cells.append(f"{w.interval_text()}{mark}")
+        rows.append([f"{label(a)} - {label(b)} ({rel} 0)"] + cells + [e.interval_text(),
+                                                                       e.verdict_text()])
+    rule = (f"{what}. Welch's t-test on each seed's mean over mu_r (the samples' specimens are "
+            "independent), 95 % interval of the difference of the means; at each mu_r the same "
+            "test on the cases of that mu_r, for detail.")
+    c = Check(cid, claim, rule, effects,
+              md_table(["difference"] + mu_header(data) + ["mean over mu_r", "verdict"], rows)
+              if rows else "The samples are missing.")
+    c.metric = key if isinstance(key, str) else None
+    return c
+
+
+def within_case_check(data, cid, claim, key_a, key_b, what, digits=4):
+    """Per case, a - b should be > 0: per seed, the mean of a - b over mu_r; one-sample t."""
+    effects, rows = [], []
+    diff = (lambda c: None if data.value(c, key_a) is None or data.value(c, key_b) is None
+            else data.value(c, key_a) - data.value(c, key_b))
+    for s in data.samples:
+        full, _ = data.complete_seeds(s, diff)
+        e = one_sample_effect(label(s), [v.mean() for v in full.values()], +1,
+                              "t over per-seed means", digits=3)
+        effects.append(e)
+        rows.append([label(s)] + [mean_pm(data.cell_stats(s, m, diff), 3) for m in data.mus] +
+                    [e.interval_text(), e.verdict_text()])
+    c = Check(cid, claim, f"{what}, mean over mu_r per seed with its 95 % t interval, must be > 0.",
+              effects, md_table(["sample"] + mu_header(data) + ["mean over mu_r", "verdict"],
+                                rows))
     return c
 
 
@@ -426,36 +570,30 @@ def pairwise_case_check(data, cid, claim, a_key, b_key, what):
 
 
 class Facts:
-    """Numbers that explain a failed check: specimen size, shear length, scatter, density."""
+    """Numbers that explain a verdict: specimen size, shear length, scatter, density."""
 
-    def __init__(self, data, paper):
-        self.data, self.paper = data, paper
+    def __init__(self, data, paper, repeat_sd=None):
+        self.data, self.paper, self.repeat_sd = data, paper, repeat_sd or {}
         cfg = flatten(data.config) if data.config else {}
         self.length_mm = 1e3 * cfg.get("box.length", np.nan)
         self.disp_mm = 1e3 * cfg.get("shear.displacement", np.nan)
         self.paper_disp_mm = 1e3 * paper["setup"].get("shear.displacement", np.nan)
-        self.n = {s: self._first(s, "particles") for s in data.samples}
-        self.d50 = {s: self._first(s, "specimen.d50_mm") for s in data.samples}
-        self.peak_at_end = [(s, m) for (s, m) in data.grid
-                            if (data.get(s, m, "shear_disp_at_peak_mm") or 0) >= 0.95 *
+        self.n = {s: data.first(s, "particles") for s in data.samples}
+        self.d50 = {s: data.first(s, "specimen.d50_mm") for s in data.samples}
+        self.peak_at_end = [c for c in data.done
+                            if (data.value(c, "shear_disp_at_peak_mm") or 0) >= 0.95 *
                             self.disp_mm]
         self.noise = self._stress_noise()
-        self.nc = {s: self._mean(s, "porosity_consolidated") for s in data.samples}
-
-    def _first(self, s, key):
-        return next((data_v for m in self.data.mus
-                     if (data_v := self.data.get(s, m, key)) is not None), None)
-
-    def _mean(self, s, key):
-        v = [self.data.get(s, m, key) for m in self.data.mus]
-        v = [x for x in v if x is not None]
-        return float(np.mean(v)) if v else None
+        nc = {s: data.all_values(s, "porosity_consolidated") for s in data.samples}
+        self.nc = {s: float(np.mean(v)) if v else None for s, v in nc.items()}
+        self.seeds = max((len(data.by_seed(s, "peak_shear_stress_kPa")) for s in data.samples),
+                         default=0)
 
     def _stress_noise(self):
         """Mean over cases of the std of tau over the second half of shear [kPa]."""
         stds = []
-        for (s, m) in self.data.grid:
-            ts = self.data.timeseries(s, m)
+        for c in self.data.done:
+            ts = self.data.timeseries(c)
             if ts is not None and len(ts) > 4:
                 tail = ts[ts.shear_disp_mm >= 0.5 * ts.shear_disp_mm.max()]
                 stds.append(tail.shear_stress_kPa.std())
@@ -479,40 +617,48 @@ class Facts:
             txt += f" (paper {fmt(self.paper_disp_mm, 3)} mm)"
         k = len(self.peak_at_end)
         if k:
-            txt += (f", and {k} of {len(self.data.grid)} cases reach their peak in the last 5 % of "
-                    "the test (" + ", ".join(f"{label(s)} mu_r {m:g}" for s, m in
-                                             sorted(self.peak_at_end)) + ")")
+            txt += (f", and {k} of {len(self.data.done)} cases reach their peak in the last 5 % "
+                    "of the test (" + ", ".join(sorted(self.peak_at_end)) + ")")
         return txt
 
-    def scatter(self, reversal=None):
+    def scatter(self):
         if self.noise is None:
             return ""
-        txt = (f"the shear stress of one case fluctuates by {self.noise:.1f} kPa (std over the "
-               "second half of the test, mean over the cases)")
-        if reversal:
-            txt += (f", {'more' if self.noise > reversal else 'less'} than the largest step "
-                    f"against the trend ({reversal:.1f} kPa)")
-        return txt + "; one specimen per sample does not average this out"
+        return (f"the shear stress of one case fluctuates by {self.noise:.1f} kPa (std over the "
+                "second half of the test, mean over the cases)")
 
-    def z_scatter(self, reversal=None):
-        stds = []
-        for (s, m) in self.data.grid:
-            ts = self.data.timeseries(s, m)
-            if ts is not None and len(ts) > 4:
-                stds.append(ts[ts.shear_disp_mm >= 0.5 * ts.shear_disp_mm.max()].coordination.std())
-        if not stds:
-            return ""
-        txt = (f"Z of one case fluctuates by {np.mean(stds):.3f} (std over the second half of the "
-               "test, mean over the cases)")
-        if reversal:
-            txt += (f", {'more' if np.mean(stds) > reversal else 'less'} than the largest step "
-                    f"against the trend ({reversal:.3f})")
-        return txt
+    def resolution(self, check, unit=""):
+        """Why effects were not resolved: the replicates, the interval, the seeds needed."""
+        parts = []
+        single = [e.what for e in check.effects
+                  if e.verdict == NOT_RESOLVED and e.half_width is None]
+        if single:
+            txt = (f"one seed per cell (n = 1) for {', '.join(single)}, so no interval can be "
+                   "computed from the data")
+            rs = self.repeat_sd.get(check.metric)
+            if rs:
+                s, k = rs
+                txt += (f"; the repeat runs put the scatter of one run of this metric at sd "
+                        f"{fmt(s, 3)}{unit} ({k} pair(s)), so a difference of two single runs "
+                        f"below about {fmt(stats.t.ppf(0.975, k) * math.sqrt(2) * s, 3)}{unit} "
+                        "cannot be told from it")
+            parts.append(txt)
+        for e in check.effects:
+            if e.verdict != NOT_RESOLVED or e.half_width is None:
+                continue
+            need = seeds_needed(e.estimate, e.sd) if e.sd is not None else None
+            txt = (f"{e.what}: the interval ({e.interval_text()}) includes zero; effects smaller "
+                   f"than about \u00b1{fmt(e.half_width, 2)}{unit} cannot be resolved with these "
+                   f"{e.n_text()} seeds")
+            if need:
+                txt += f"; one of the size observed would need about {need} seeds"
+            parts.append(txt)
+        return "; ".join(parts)
 
     def density(self):
         parts = [f"{label(s)} {self.nc[s]:.3f}" for s in self.data.samples if self.nc[s]]
-        return ("the porosity after consolidation (mean over mu_r) is " + ", ".join(parts) +
-                ": a denser specimen is stronger and more dilatant")
+        return ("the porosity after consolidation (mean over the cases) is " + ", ".join(parts) +
+                ": a denser specimen is stronger and more dilatant") if parts else ""
 
 
 # --- building the checks -------------------------------------------------------------------------
@@ -523,156 +669,153 @@ def roles(data):
     r = {k: k for k in ("fine", "coarse", "sample3") if k in data.samples}
     if len(r) == 3 or len(data.samples) < 3:
         return {k: r.get(k) for k in ("fine", "coarse", "sample3")}
-    stats = {}
+    st = {}
     for s in data.samples:
-        d50 = next((data.get(s, m, "specimen.d50_mm") for m in data.mus
-                    if data.get(s, m, "specimen.d50_mm")), None)
-        lo = next((data.get(s, m, "specimen.d_min_mm") for m in data.mus
-                   if data.get(s, m, "specimen.d_min_mm")), None)
-        hi = next((data.get(s, m, "specimen.d_max_mm") for m in data.mus
-                   if data.get(s, m, "specimen.d_max_mm")), None)
+        d50 = data.first(s, "specimen.d50_mm")
+        lo, hi = data.first(s, "specimen.d_min_mm"), data.first(s, "specimen.d_max_mm")
         if d50 and lo and hi:
-            stats[s] = (d50, hi / lo)
-    if len(stats) < 3:
+            st[s] = (d50, hi / lo)
+    if len(st) < 3:
         return {k: r.get(k) for k in ("fine", "coarse", "sample3")}
-    coarse = max(stats, key=lambda s: stats[s][0])
-    rest = [s for s in stats if s != coarse]
-    s3 = max(rest, key=lambda s: stats[s][1])
-    fine = min((s for s in rest if s != s3), key=lambda s: stats[s][0])
+    coarse = max(st, key=lambda s: st[s][0])
+    rest = [s for s in st if s != coarse]
+    s3 = max(rest, key=lambda s: st[s][1])
+    fine = min((s for s in rest if s != s3), key=lambda s: st[s][0])
     return {"fine": fine, "coarse": coarse, "sample3": s3}
 
 
 def build_checks(data, facts):
     role = roles(data)
     fine, coarse, s3 = role["fine"], role["coarse"], role["sample3"]
-    peak = data.series("peak_shear_stress_kPa")
-    dy = data.series("final_vertical_disp_mm")
-    zf = data.series("coordination_final")
-    zdrop = data.series(lambda s, m: None if data.get(s, m, "coordination_initial") is None
-                        else data.get(s, m, "coordination_initial") -
-                        data.get(s, m, "coordination_final"))
-    soft = data.series(lambda s, m: None if not data.get(s, m, "peak_shear_stress_kPa") else
-                       1 - data.get(s, m, "residual_shear_stress_kPa") /
-                       data.get(s, m, "peak_shear_stress_kPa"))
-    band = data.series("porosity_shear_band")
-    band_change = data.series(
-        lambda s, m: None if data.get(s, m, "consolidated.porosity_shear_band") is None else
-        data.get(s, m, "porosity_shear_band") - data.get(s, m, "consolidated.porosity_shear_band"))
-    def out_change(s, m):
-        before = data.get(s, m, "consolidated.porosity_outside_band")
-        return None if before is None else data.get(s, m, "porosity_outside_band") - before
-    fab = data.series("fabric_100_160")
-    fab0 = data.series("consolidated.fabric.fraction_100_160")
-    aniso = data.series("fabric_anisotropy")
-    chain = {k: data.series(lambda s, m, k=k: (data.chains(s, m) or {}).get(k))
-             for k in ("strong_band_ratio", "strong_left_right", "force_anisotropy")}
-    steps = [abs(x) for v in peak.values() for x in np.diff(v) if np.isfinite(x)]
-    median_step = float(np.median(steps)) if steps else None
+    v = data.value
+
+    def zdrop(c):
+        a, b = v(c, "coordination_initial"), v(c, "coordination_final")
+        return None if a is None or b is None else a - b
+
+    def soft(c):
+        p, r = v(c, "peak_shear_stress_kPa"), v(c, "residual_shear_stress_kPa")
+        return None if not p or r is None else 1 - r / p
+
+    def band_change(c):
+        a, b = v(c, "porosity_shear_band"), v(c, "consolidated.porosity_shear_band")
+        return None if a is None or b is None else a - b
+
+    def out_change(c):
+        a, b = v(c, "porosity_outside_band"), v(c, "consolidated.porosity_outside_band")
+        return None if a is None or b is None else a - b
+
+    def chain(k):
+        return lambda c: (data.chains(c) or {}).get(k)
+
+    def reason(check, *parts, unit=""):
+        if check.verdict == NOT_EVALUATED:
+            check.reason = sentences(
+                "the data this claim needs are missing: the samples it compares, at least two "
+                "(three for C1.2) values of mu_r, or the case files it reads (summary.json with "
+                "its stages, final.h5; a committed results folder keeps only summary.csv)")
+            return
+        check.reason = sentences(facts.resolution(check, unit), *parts) or sentences(
+            facts.small())
+
     c = {}
-
-    c["C1.1"] = trend_check(data, "C1.1", "The peak shear stress grows with mu_r", peak, +1,
-                            "the peak shear stress")
-    c["C1.1"].reason = sentences(facts.scatter(c["C1.1"].largest_reversal), facts.small())
+    c["C1.1"] = trend_check(data, "C1.1", "The peak shear stress grows with mu_r",
+                            "peak_shear_stress_kPa", +1, "the peak shear stress")
+    reason(c["C1.1"], facts.scatter(), facts.small(), unit=" kPa")
     c["C1.2"] = gains_check(data, "C1.2", "Each further step of mu_r adds less peak stress",
-                            peak)
-    c["C1.2"].reason = sentences(
-        "the steps are differences of two noisy peaks", facts.scatter(),
-        f"the median step between neighbouring mu_r is {median_step:.1f} kPa" if median_step
-        else "")
-    c["C1.3"] = trend_check(data, "C1.3", "Post-peak softening is stronger at larger mu_r",
-                            soft, +1, "the softening index 1 - residual / peak (residual: mean "
-                            "shear stress over the last 10 % of the displacement)", 3)
-    c["C1.3"].reason = sentences(
-        "in a test this short the residual window (the last 10 % of the displacement) lies "
-        "close to the peak", facts.short(), facts.scatter())
+                            "peak_shear_stress_kPa")
+    reason(c["C1.2"], "the steps are differences of two noisy peaks", facts.scatter(),
+           unit=" kPa")
+    c["C1.3"] = trend_check(data, "C1.3", "Post-peak softening is stronger at larger mu_r", soft,
+                            +1, "the softening index 1 - residual / peak (residual: mean shear "
+                            "stress over the last 10 % of the displacement)", 3)
+    reason(c["C1.3"], "in a test this short the residual window (the last 10 % of the "
+           "displacement) lies close to the peak", facts.short(), facts.scatter())
 
-    c["C2.1"] = trend_check(data, "C2.1", "Dilation grows with mu_r", dy, +1,
-                            "the vertical displacement at the end of shear")
-    c["C2.1"].reason = sentences(facts.short(), facts.small())
+    c["C2.1"] = trend_check(data, "C2.1", "Dilation grows with mu_r", "final_vertical_disp_mm",
+                            +1, "the vertical displacement at the end of shear")
+    reason(c["C2.1"], facts.short(), facts.small(), unit=" mm")
     c["C2.2"] = trend_check(data, "C2.2", "The coordination number after shearing falls with "
-                            "mu_r", zf, -1, "the coordination number Z at the end of shear")
-    c["C2.2"].reason = sentences(facts.z_scatter(c["C2.2"].largest_reversal), facts.small())
-    zi = data.series("coordination_initial")
+                            "mu_r", "coordination_final", -1,
+                            "the coordination number Z at the end of shear")
+    reason(c["C2.2"], facts.small())
+    zi = data.means("coordination_initial")
     c["C2.3"] = trend_check(data, "C2.3", "The fall of the coordination number during shear is "
                             "larger at larger mu_r", zdrop, +1,
                             "the drop Z(consolidated) - Z(final)", 3)
-    c["C2.3"].reason = sentences(
-        "Z after consolidation already falls with mu_r (" +
-        "; ".join(f"{label(s)} {fmt(zi[s][0], 3)} -> {fmt(zi[s][-1], 3)}" for s in data.samples) +
+    reason(c["C2.3"], "Z after consolidation already falls with mu_r (" + "; ".join(
+        f"{label(s)} {fmt(zi[s][0], 3)} -> {fmt(zi[s][-1], 3)}" for s in data.samples) +
         "), because each specimen is consolidated with its case's mu_r; the drop during shear is "
         "then a small difference of two fluctuating numbers", facts.small())
-    c["C2.4"] = compare_check(data, "C2.4", "Coarse sand is stronger than fine sand", peak,
-                              [(coarse, ">", fine)], "peak shear stress, coarse > fine,")
-    c["C2.4"].reason = sentences(facts.small())
-    c["C2.5"] = compare_check(data, "C2.5", "Coarse sand dilates more than fine sand", dy,
-                              [(coarse, ">", fine)], "vertical displacement after shear, coarse > "
-                              "fine,")
-    c["C2.5"].reason = sentences(facts.small(), facts.short())
+    c["C2.4"] = compare_check(data, "C2.4", "Coarse sand is stronger than fine sand",
+                              "peak_shear_stress_kPa", [(coarse, ">", fine)],
+                              "peak shear stress, coarse > fine")
+    reason(c["C2.4"], facts.density(), facts.small(), unit=" kPa")
+    c["C2.5"] = compare_check(data, "C2.5", "Coarse sand dilates more than fine sand",
+                              "final_vertical_disp_mm", [(coarse, ">", fine)],
+                              "vertical displacement after shear, coarse > fine")
+    reason(c["C2.5"], facts.small(), facts.short(), unit=" mm")
     c["C2.6"] = compare_check(data, "C2.6", "Sample 3 (widest gradation, Dmax/Dmin 7.5) is the "
-                              "weakest", peak, [(s3, "<", fine), (s3, "<", coarse)],
-                              "peak shear stress, sample 3 < fine and sample 3 < coarse,")
-    c["C2.7"] = compare_check(data, "C2.7", "Sample 3 is the least dilatant", dy,
-                              [(s3, "<", fine), (s3, "<", coarse)],
-                              "vertical displacement after shear, sample 3 < fine and sample 3 < "
-                              "coarse,")
-    for k in ("C2.6", "C2.7"):
-        c[k].reason = sentences(facts.density(), facts.small())
+                              "weakest", "peak_shear_stress_kPa", [(s3, "<", fine),
+                                                                   (s3, "<", coarse)],
+                              "peak shear stress, sample 3 < fine and sample 3 < coarse")
+    c["C2.7"] = compare_check(data, "C2.7", "Sample 3 is the least dilatant",
+                              "final_vertical_disp_mm", [(s3, "<", fine), (s3, "<", coarse)],
+                              "vertical displacement after shear, sample 3 < fine and sample 3 "
+                              "< coarse")
+    reason(c["C2.6"], facts.density(), facts.small(), unit=" kPa")
+    reason(c["C2.7"], facts.density(), facts.small(), unit=" mm")
 
     c["C3.1"] = trend_check(data, "C3.1", "The strong force chains gather at the shear band as "
-                            "mu_r grows", chain["strong_band_ratio"], +1,
+                            "mu_r grows", chain("strong_band_ratio"), +1,
                             "the share of strong contacts (normal force above the mean) whose "
                             "contact point lies in the shear band, divided by the share of all "
                             "contacts there (1 = no preference; final.h5),", 3)
-    c["C3.1"].reason = sentences(
-        f"the band (2 x shear_band_half_width = {band_width(data)}) is a few grains wide and "
-        "holds few strong contacts", facts.small())
+    reason(c["C3.1"], f"the band (2 x shear_band_half_width = {band_width(data)}) is a few "
+           "grains wide and holds few strong contacts", facts.small())
     c["C3.2"] = trend_check(data, "C3.2", "The force chains are denser on the left than on the "
-                            "right, more so at larger mu_r", chain["strong_left_right"], +1,
+                            "right, more so at larger mu_r", chain("strong_left_right"), +1,
                             "the number of strong contacts in the left half of the measured "
                             "region over that in the right half (final.h5)", 3)
-    c["C3.2"].reason = sentences(
-        "the paper does not define 'left dense, right sparse'; this count is one reading of it",
-        "each half holds a few dozen to a few hundred strong contacts", facts.small())
+    reason(c["C3.2"], "the paper does not define 'left dense, right sparse'; this count is one "
+           "reading of it", "each half holds a few dozen to a few hundred strong contacts",
+           facts.small())
     c["C3.3"] = trend_check(data, "C3.3", "The force chain network is more anisotropic at larger "
-                            "mu_r", chain["force_anisotropy"], +1,
+                            "mu_r", chain("force_anisotropy"), +1,
                             "the anisotropy 2 (phi1 - phi2) of the normal-force-weighted fabric "
                             "tensor (final.h5)", 3)
-    c["C3.3"].reason = sentences(facts.small())
+    reason(c["C3.3"], facts.small())
     c["C3.4"] = trend_check(data, "C3.4", "The share of contact normals in [100, 160) deg falls "
-                            "with mu_r", fab, -1, "fabric_100_160 after shear", 3)
-    c["C3.4"].reason = fabric_reason(data, fab, fab0)
+                            "with mu_r", "fabric_100_160", -1, "fabric_100_160 after shear", 3)
+    reason(c["C3.4"])
+    if c["C3.4"].verdict != NOT_EVALUATED:
+        c["C3.4"].reason = sentences(facts.resolution(c["C3.4"]), fabric_reason(data))
     c["C3.5"] = trend_check(data, "C3.5", "The fabric rose becomes flatter (more anisotropic) "
-                            "with mu_r", aniso, +1, "the contact fabric anisotropy "
+                            "with mu_r", "fabric_anisotropy", +1, "the contact fabric anisotropy "
                             "a = 2 (phi1 - phi2) after shear", 3)
-    c["C3.5"].reason = sentences(facts.small())
-    c["C3.6"] = trend_check(data, "C3.6", "The porosity of the shear band grows with mu_r", band,
-                            +1, "porosity_shear_band after shear", 4)
-    c["C3.6"].reason = sentences(f"the band is {band_width(data)} wide, a few grains",
-                                 facts.small())
-    c["C3.7"] = pairwise_case_check(
+    reason(c["C3.5"], facts.small())
+    c["C3.6"] = trend_check(data, "C3.6", "The porosity of the shear band grows with mu_r",
+                            "porosity_shear_band", +1, "porosity_shear_band after shear", 4)
+    reason(c["C3.6"], f"the band is {band_width(data)} wide, a few grains", facts.small())
+    c["C3.7"] = within_case_check(
         data, "C3.7", "Shearing opens the shear band more than the rest of the specimen",
-        lambda s, m: finite_or_none(band_change[s][data.mus.index(m)]), out_change,
-        "per case, the porosity change during shear inside the band (first number) exceeds the "
-        "change outside it (second number)")
-    c["C3.7"].reason = sentences("the measured region outside the band lies next to the walls "
-                                 "and the platen", facts.small())
+        band_change, out_change, "per case, the porosity change during shear inside the band "
+        "minus the change outside it")
+    reason(c["C3.7"], "the measured region outside the band lies next to the walls and the "
+           "platen", facts.small())
 
     c["A.1"] = compare_check(data, "A.1", "Coarse sand has a larger porosity in the middle of the "
-                             "specimen than fine sand", band, [(coarse, ">", fine)],
-                             "porosity_shear_band after shear, coarse > fine,", 4)
+                             "specimen than fine sand", "porosity_shear_band",
+                             [(coarse, ">", fine)], "porosity_shear_band after shear, coarse > "
+                             "fine", 4)
     c["A.2"] = compare_check(data, "A.2", "Shearing raises the porosity in the middle of coarse "
                              "sand more than in fine sand", band_change, [(coarse, ">", fine)],
-                             "the increase of porosity_shear_band during shear, coarse > fine,", 4)
+                             "the increase of porosity_shear_band during shear, coarse > fine", 4)
     for k in ("A.1", "A.2"):
-        c[k].reason = sentences(
-            f"a band {band_width(data)} wide holds only about {band_grains(data, coarse)} coarse "
-            "grains across, so the packing next to the extension walls dominates its porosity",
-            facts.small())
+        reason(c[k], f"a band {band_width(data)} wide holds only about "
+               f"{band_grains(data, coarse)} coarse grains across, so the packing next to the "
+               "extension walls dominates its porosity", facts.small())
     return c
-
-
-def finite_or_none(x):
-    return float(x) if np.isfinite(x) else None
 
 
 def band_width(data):
@@ -682,19 +825,19 @@ def band_width(data):
 
 def band_grains(data, coarse):
     w = data.config.get("output", {}).get("shear_band_half_width")
-    d = next((data.get(coarse, m, "specimen.d50_mm") for m in data.mus
-              if data.get(coarse, m, "specimen.d50_mm")), None) if coarse else None
+    d = data.first(coarse, "specimen.d50_mm") if coarse else None
     return f"{2e3 * w / d:.1f}" if w and d else "a few"
 
 
-def fabric_reason(data, fab, fab0):
-    rise = [(s, m) for s in data.samples for i, m in enumerate(data.mus)
-            if np.isfinite(fab[s][i]) and np.isfinite(fab0[s][i]) and fab[s][i] > fab0[s][i]]
-    principal = [data.get(s, m, "stages.final.fabric.principal_deg") for (s, m) in data.grid]
-    principal = [p for p in principal if p is not None]
+def fabric_reason(data):
+    rise = [c for c in data.done if data.value(c, "fabric_100_160") is not None and
+            data.value(c, "consolidated.fabric.fraction_100_160") is not None and
+            data.value(c, "fabric_100_160") > data.value(c, "consolidated.fabric.fraction_100_160")]
+    principal = [p for c in data.done
+                 if (p := data.value(c, "stages.final.fabric.principal_deg")) is not None]
     txt = ("with the upper box moving in +x, [100, 160) deg holds the direction of major "
            "compression of the shear (135 deg), so shearing fills it: the share grows from "
-           f"consolidation to the end of shear in {len(rise)} of {len(data.grid)} cases")
+           f"consolidation to the end of shear in {len(rise)} of {len(data.done)} cases")
     if principal:
         txt += (f", and the principal fabric direction after shear is {min(principal):.0f} to "
                 f"{max(principal):.0f} deg")
@@ -708,26 +851,26 @@ def fabric_reason(data, fab, fab0):
 
 
 def mirror_sector_trend(data):
-    """The share of contact normals in [20, 80) deg (rose_10deg of summary.json) by sample."""
+    """The share of contact normals in [20, 80) deg (rose_10deg of summary.json), cell means."""
+    def share(c):
+        s = data.res.summary(c) or {}
+        rose = (((s.get("stages") or {}).get("final") or {}).get("fabric") or {}).get(
+            "rose_10deg")
+        return sum(rose[2:8]) if rose and len(rose) == 18 else None
+
     parts, down = [], 0
     for s in data.samples:
-        v = []
-        for m in data.mus:
-            s_ = data.summary(s, m)
-            rose = (((s_ or {}).get("stages") or {}).get("final") or {}).get("fabric", {}).get(
-                "rose_10deg")
-            v.append(sum(rose[2:8]) if rose and len(rose) == 18 else np.nan)
-        v = np.array(v)
+        v = data.means(share)[s]
         ok = np.isfinite(v)
         if ok.sum() < 2:
             continue
-        falls = v[ok][-1] < v[ok][0] and spearman(np.array(data.mus)[ok], v[ok]) < 0
-        down += falls
+        down += v[ok][-1] < v[ok][0]
         parts.append(f"{label(s)} " + ", ".join(fmt(x, 3) for x in v))
     if not parts:
         return ""
-    return (" / ".join(parts) + f" over mu_r {', '.join(f'{m:g}' for m in data.mus)}, falling "
-            f"overall for {down} of {len(parts)} samples")
+    return (" / ".join(parts) + f" over mu_r {', '.join(f'{m:g}' for m in data.mus)} (cell "
+            f"means), lower at the largest mu_r than at the smallest for {down} of {len(parts)} "
+            "samples")
 
 
 # --- report sections -----------------------------------------------------------------------------
@@ -753,46 +896,69 @@ def load_paper(path):
     return paper
 
 
-def section_setup(data, paper):
-    cfg = flatten(data.config) if data.config else {}
-    varied = {"rolling_friction": "contact.ball_ball.rolling_friction", "sample": "sample.name"}
+def is_paper(res):
+    return res.has("sample", "rolling_friction")
+
+
+def section_setup(res, paper):
+    done = res.done()
+    config = next((c for c in (res.case_json(x, "config.resolved.json") for x in done) if c),
+                  None) or {}
+    cfg = flatten(config)
+    varied = {d.parameter for d in res.dimensions}
+    aliases = {"rolling_friction": "contact.ball_ball.rolling_friction", "sample": "sample.name",
+               "friction": "contact.ball_ball.friction", "normal_stress": "normal_stress",
+               "seed": "sample.seed", "porosity": "sample.porosity",
+               "shear_speed": "shear.speed", "shear_displacement": "shear.displacement"}
+    varied_paths = {aliases.get(p, p) for p in varied}
+    if res.replicates > 1:
+        varied_paths.add("sample.seed")
+    paper_cols = is_paper(res)
     rows = []
     for k, v in cfg.items():
         if k in ("name", "sample.gradation_mm") or isinstance(v, list):
             continue
-        shown = "varies (matrix)" if k in varied.values() else fmt(v)
-        p = paper["setup"].get(k)
-        rows.append([f"`{k}`", shown, "-" if p is None else fmt(p),
-                     "" if p is None or shown.startswith("varies") or
-                     np.isclose(float(v), float(p)) else "differs"])
-    desc = (data.study_file or {}).get("description", "")
+        shown = "varies (matrix)" if k in varied_paths else fmt(v)
+        row = [f"`{k}`", shown]
+        if paper_cols:
+            p = paper["setup"].get(k)
+            row += ["-" if p is None else fmt(p),
+                    "" if p is None or shown.startswith("varies") or not isinstance(v, (int, float))
+                    or np.isclose(float(v), float(p)) else "differs"]
+        rows.append(row)
+    desc = (res.study_file or {}).get("description", "")
+    dims = "; ".join(f"{d.parameter} {', '.join(value_text(x) for x in d.values)}"
+                     for d in res.dimensions)
+    ncells = len(res.cells())
     out = ["## Setup", "",
-           f"Study `{data.name}` ({data.meta.get('file', 'study file unknown')}): "
-           f"{len(data.grid)} cases, samples {', '.join(data.samples)} x mu_r "
-           f"{', '.join(f'{m:g}' for m in data.mus)}." + (f" {desc}" if desc else ""), ""]
-    if data.other_params:
-        out += [f"The study has further parameters ({', '.join(data.other_params)}); this report "
-                f"uses the cases at {data.fixed_other}.", ""]
-    missing = [f"{s} mu_r {m:g}" for s in data.samples for m in data.mus
-               if not data.summary(s, m)]
+           f"Study `{res.name}` ({res.study_file_path or 'study file unknown'}): "
+           f"{len(res.cases)} cases, {ncells} cells ({dims}) x {res.replicates} replicate(s) "
+           f"(seeds seed to seed + {res.replicates - 1} of each sample); {len(done)} cases with "
+           "a summary." + (f" {desc}" if desc else ""), ""]
+    if res.where:
+        out += ["This report keeps the cases at " + ", ".join(
+            f"{p} = {value_text(x)}" for p, x in res.where.items()) + " (--where).", ""]
+    missing = [c for c in res.cases.case if res.summary(c) is None]
     if missing:
-        out += [f"Cases without summary.json (left out): {', '.join(missing)}.", ""]
+        out += [f"Cases without a summary (left out; the statistics use the others, n shown): "
+                f"{', '.join(missing)}.", ""]
     out += ["### Parameters", "",
-            "From `config.resolved.json` of case `" + (data.done[0] if data.done else "?") +
-            "` (SI units); the paper's values are those of its Table 1 and protocol" +
-            (f", updated from {paper['file']}" if paper["file"] else "") + ".", "",
-            md_table(["key", "this study", "paper", ""], rows) if rows else
-            "No config.resolved.json found.", ""]
+            "From `config.resolved.json` of case `" + (done[0] if done else "?") +
+            "` (SI units)" + ("; the paper's values are those of its Table 1 and protocol" +
+                              (f", updated from {paper['file']}" if paper["file"] else "")
+                              if paper_cols else "") + ".", "",
+            md_table(["key", "this study"] + (["paper", ""] if paper_cols else []), rows)
+            if rows else "No config.resolved.json found (a committed results folder keeps none).",
+            ""]
+    if not paper_cols:
+        return "\n".join(out)
+    data = PaperData(res, {})
     srows = []
     for s in data.samples:
-        def get(k, s=s):
-            return [v for m in data.mus if (v := data.get(s, m, k)) is not None]
-
-        def first(k):
-            return (get(k) or [None])[0]
-        nc = get("porosity_consolidated")
-        conv = [data.get(s, m, "stages.consolidate.converged") for m in data.mus]
-        conv = [c for c in conv if c is not None]
+        def first(k, s=s):
+            return data.first(s, k)
+        nc = data.all_values(s, "porosity_consolidated")
+        conv = data.all_values(s, "stages.consolidate.converged")
         n, p = first("particles"), paper["particles"].get(s)
         srows.append([label(s), fmt(int(n)) if n else "-", fmt(p) if p else "-",
                       fmt(first("specimen.expected_count"), 5),
@@ -803,20 +969,22 @@ def section_setup(data, paper):
                       fmt(first("timestep_s"), 4),
                       f"{int(sum(conv))}/{len(conv)}" if conv else "-"])
     out += ["### Specimens", "",
-            "From each case's `summary.json`: N disks (the paper's Table 2 count beside it), the "
-            "generated gradation, the porosity after generation and after consolidation (range "
-            "over mu_r: each case consolidates with its own mu_r), the time step and the "
-            "consolidations that converged.", "",
+            "From the cases' `summary.json`: N disks of the first case (the paper's Table 2 "
+            "count beside it), the generated gradation, the porosity after generation and the "
+            "range after consolidation over the cases (each case consolidates with its own mu_r "
+            "and seed), the time step and the consolidations that converged.", "",
             md_table(["sample", "N", "N paper", "N expected", "D [mm]", "d50 [mm]", "Cu",
                       "porosity generated", "porosity consolidated", "dt [s]", "converged"],
                      srows), ""]
     diffs = [f"`{r[0].strip('`')}`: {r[1]} here, {r[2]} in the paper" for r in rows
              if r[3] == "differs"]
+    mus = res.dimension("rolling_friction").values
     out += ["### Differences from the paper's setup", "",
             ("The parameters that differ from the paper's: " + "; ".join(diffs) + "."
              if diffs else "None of the listed parameters differs from the paper's."),
-            "Rolling coefficients: " + ", ".join(f"{m:g}" for m in data.mus) + " here, " +
-            ", ".join(f"{m:g}" for m in paper["mu"]) + " in the paper.", ""]
+            "Rolling coefficients: " + ", ".join(f"{m:g}" for m in mus) + " here, " +
+            ", ".join(f"{m:g}" for m in paper["mu"]) + " in the paper; replicates: "
+            f"{res.replicates} here, 1 in the paper.", ""]
     return "\n".join(out)
 
 
@@ -830,22 +998,39 @@ def cpu_model():
     return "unknown"
 
 
-def section_runtime(data):
-    walls = {cid: t["wall_seconds"] for cid, t in data.timing.items() if t}
-    threads = sorted({t.get("threads") for t in data.timing.values() if t})
-    psteps = sum(t.get("particle_steps", 0) for t in data.timing.values() if t)
-    starts = [s["started"] for s in data.status.values() if s and "started" in s]
-    ends = [s["updated"] for s in data.status.values() if s and "updated" in s]
+class RunInfo:
+    """timing.json, status.json and provenance.json of the cases that have them."""
+
+    def __init__(self, res):
+        done = res.done()
+        self.timing = {c: t for c in done if (t := res.case_json(c, "timing.json"))}
+        self.status = {c: s for c in done if (s := res.case_json(c, "status.json"))}
+        self.provenances = {c: p for c in done if (p := res.case_json(c, "provenance.json"))}
+        self.provenance = next(iter(self.provenances.values()), {})
+        self.cases = len(res.cases)
+        if not self.timing and res.summary_csv is not None and \
+                "wall_seconds" in res.summary_csv.columns:
+            # A committed folder: the wall time of summary.csv only.
+            self.timing = {str(r.case): {"wall_seconds": float(r.wall_seconds)}
+                           for r in res.summary_csv.itertuples() if pd.notna(r.wall_seconds)}
+
+
+def section_runtime(res, info):
+    walls = {cid: t["wall_seconds"] for cid, t in info.timing.items() if "wall_seconds" in t}
+    threads = sorted({t.get("threads") for t in info.timing.values() if t.get("threads")})
+    psteps = sum(t.get("particle_steps", 0) for t in info.timing.values())
+    starts = [s["started"] for s in info.status.values() if "started" in s]
+    ends = [s["updated"] for s in info.status.values() if "updated" in s]
     out = ["## Run time and machine", ""]
     if walls:
         worst = max(walls, key=walls.get)
         out += [md_table(["measure", "value"], [
-            ["cases timed (timing.json)", f"{len(walls)} of {len(data.grid)}"],
+            ["cases timed (timing.json or summary.csv)", f"{len(walls)} of {info.cases}"],
             ["sum of wall_seconds", f"{sum(walls.values()):.1f} s"],
             ["largest wall_seconds", f"{walls[worst]:.1f} s ({worst})"],
             ["mean wall_seconds", f"{np.mean(list(walls.values())):.1f} s"],
-            ["threads per case", ", ".join(str(t) for t in threads)],
-            ["particle-steps, all cases", f"{psteps:.3g}"],
+            ["threads per case", ", ".join(str(t) for t in threads) or "-"],
+            ["particle-steps, all cases", f"{psteps:.3g}" if psteps else "-"],
             ["elapsed, first start to last finish (status.json; includes any gaps between "
              "sessions)", f"{max(ends) - min(starts):.1f} s" if starts and ends else "-"],
         ]), ""]
@@ -855,14 +1040,12 @@ def section_runtime(data):
         ncpu = len(os.sched_getaffinity(0))
     except AttributeError:
         ncpu = os.cpu_count()
-    prov = data.provenance
+    prov = info.provenance
     out += [f"Machine: {cpu_model()}, {ncpu} cores (nproc) on the machine that wrote this report; "
             f"the cases ran on host `{prov.get('host', '?')}` with {prov.get('program', 'dem')} "
             f"{prov.get('version', '?')}.", ""]
-    # Builds: provenance.json names the build of a case's last session; a case resumed with
-    # another build says so only through its session count.
     builds = {}
-    for cid, pv in sorted(data.provenances.items()):
+    for cid, pv in sorted(info.provenances.items()):
         builds.setdefault(pv.get("commit", "?"), []).append(
             f"{cid}" + (f" ({pv.get('sessions')} sessions)" if pv.get("sessions", 1) != 1 else ""))
     if builds:
@@ -873,19 +1056,18 @@ def section_runtime(data):
             out += ["The cases did not all run on one build. Builds differ in how force sums are "
                     "grouped, not in the physics; through the chaotic dynamics of a granular "
                     "packing a last-digit difference grows into a different realisation of the "
-                    "same test. How far apart two realisations land is measured only by repeat "
-                    "runs (`--repeat`, next section if given).", ""]
-        out += build_speed(data, ncpu)
+                    "same test, one more source of the scatter that the replicates measure.", ""]
+        out += build_speed(info, ncpu)
     return "\n".join(out)
 
 
-def build_speed(data, ncpu):
+def build_speed(info, ncpu):
     """Wall time per particle-step of each build, from the cases run in one session on it, and
     what the whole matrix would take at the fastest build's rate."""
     rates = {}
-    for cid, t in data.timing.items():
-        pv = data.provenances.get(cid, {})
-        if not t or t.get("sessions", 1) != 1 or not t.get("wall_seconds"):
+    for cid, t in info.timing.items():
+        pv = info.provenances.get(cid, {})
+        if t.get("sessions", 1) != 1 or not t.get("wall_seconds") or not t.get("particle_steps"):
             continue
         rates.setdefault(pv.get("commit", "?"), []).append(
             (cid, 1e9 * t["wall_seconds"] / t["particle_steps"]))
@@ -897,107 +1079,206 @@ def build_speed(data, ncpu):
                      f"{min(r for _, r in v):.1f}-{max(r for _, r in v):.1f}",
                      ", ".join(c for c, _ in sorted(v))])
     out = ["Speed of each build in these runs (wall time per particle-step of the cases run in one "
-           "session; each case on one thread, cases side by side, so the host's load is "
-           "included):", "",
+           "session; cases side by side, so the host's load is included):", "",
            md_table(["commit", "median [ns]", "range [ns]", "cases"], rows), ""]
     best = min(rates, key=lambda c: np.median([r for _, r in rates[c]]))
     ns = np.median([r for _, r in rates[best]])
-    psteps = sum(t.get("particle_steps", 0) for t in data.timing.values() if t)
+    psteps = sum(t.get("particle_steps", 0) for t in info.timing.values())
     jobs = max(1, ncpu or 1)
     est = psteps * ns * 1e-9 / jobs
-    out += [f"At the rate of build {best} ({ns:.1f} ns per particle-step) the {len(data.timing)} "
+    out += [f"At the rate of build {best} ({ns:.1f} ns per particle-step) the {len(info.timing)} "
             f"cases ({psteps:.3g} particle-steps) would take about {est / 3600:.1f} h with {jobs} "
-            "cases at a time (an estimate from the rate, not a run; the largest cases, whose "
-            "contact counts differ, may not run at the same rate).", ""]
+            "cases at a time (an estimate from the rate, not a run).", ""]
     return out
 
 
-REPEAT_KEYS = [("peak_shear_stress_kPa", "peak tau [kPa]"),
-               ("final_vertical_disp_mm", "final dy [mm]"),
-               ("coordination_final", "Z final"),
-               ("porosity_consolidated", "porosity consolidated")]
+def pooled_sd(res, key):
+    """The scatter between the replicates of a cell, pooled over the cells:
+    sqrt(sum (n_i - 1) s_i^2 / sum (n_i - 1)), its degrees of freedom, and the grand mean."""
+    ss, dof, allv = 0.0, 0, []
+    for ids in res.cells().cases:
+        x = [v for _, _, v in res.replicate_values(ids, key)]
+        allv += x
+        if len(x) > 1:
+            ss += float(np.var(x, ddof=1)) * (len(x) - 1)
+            dof += len(x) - 1
+    return (math.sqrt(ss / dof) if dof else None), dof, (float(np.mean(allv)) if allv else None)
 
 
-def section_repeats(data, repeat_dirs):
-    """Cases run again (another build or session) in other results folders, side by side."""
-    rows, diffs = [], {k: [] for k, _ in REPEAT_KEYS}
+def repeat_pairs(res, repeat_dirs):
+    """[(case, repeat dir, summary, repeat summary)] of the study's cases found again."""
+    out = []
     for rdir in repeat_dirs:
-        for cid in sorted(data.done):
+        for cid in res.done():
             rs = read_json(Path(rdir) / cid / "summary.json")
-            if not rs:
-                continue
-            s = data.case_summary[cid]
-            b0 = data.provenances.get(cid, {}).get("commit", "?")
-            b1 = (read_json(Path(rdir) / cid / "provenance.json") or {}).get("commit", "?")
-            row = [cid, f"{b0} / {b1}"]
-            for k, _ in REPEAT_KEYS:
-                a, b = s.get(k), rs.get(k)
-                if a is None or b is None:
-                    row.append("-")
-                    continue
-                rel = (b - a) / abs(a) if a else float("nan")
-                diffs[k].append(rel)
-                row.append(f"{fmt(a)} / {fmt(b)} ({100 * rel:+.1f} %)")
-            rows.append(row)
+            if isinstance(rs, dict):
+                out.append((cid, rdir, rs))
+    return out
+
+
+def repeat_scatter(res, pairs):
+    """{metric: (sd of one run, pairs)}: from pairs of runs of one case, d = a - b has variance
+    2 sd^2, so sd = sqrt(sum d^2 / (2 k))."""
+    out = {}
+    for k, _ in HEADLINE:
+        d = [res.value(cid, k) - rs[k] for cid, _, rs in pairs
+             if res.value(cid, k) is not None and isinstance(rs.get(k), (int, float))]
+        if d:
+            out[k] = (math.sqrt(sum(x * x for x in d) / (2 * len(d))), len(d))
+    return out
+
+
+def section_scatter(res, rep_sd):
+    cells = res.cells()
+    ns = [len(d) for d in cells.done]
+    out = ["## Replicates and scatter", "",
+           f"{len(cells)} cells, {res.replicates} replicate(s) each (one seed per replicate); "
+           f"replicates with a summary per cell: {min(ns)} to {max(ns)}." if ns else "", ""]
+    rows = []
+    for k, name in HEADLINE:
+        if k not in res.metrics():
+            continue
+        sd, dof, grand = pooled_sd(res, k)
+        n_typ = int(np.median(ns)) if ns else 0
+        half = (stats.t.ppf(0.975, n_typ - 1) * sd / math.sqrt(n_typ)
+                if sd is not None and n_typ > 1 else None)
+        rs = rep_sd.get(k)
+        rows.append([name, fmt(grand, 4), fmt(sd, 3) if sd is not None else "-", str(dof),
+                     f"{100 * sd / abs(grand):.1f} %" if sd is not None and grand else "-",
+                     fmt(half, 3) if half is not None else "-",
+                     f"{fmt(rs[0], 3)} ({rs[1]} pairs)" if rs else "-"])
+    if max(ns, default=0) > 1:
+        out += ["The scatter between seeds: the standard deviation of a cell's replicates, "
+                "pooled over the cells (degrees of freedom: the sum of n - 1), its coefficient "
+                "of variation, and the half-width of the 95 % interval of a cell mean at the "
+                "median n; the last column is the scatter between runs of the same seed on "
+                "other builds (`--repeat`), when given.", ""]
+    else:
+        out += ["One replicate per cell (n = 1): the scatter between seeds is not measured by "
+                "these data, and no claim below gets an interval. Run the study with "
+                "`\"replicates\": N` (docs/study-format.md); the cases already run are kept as "
+                "replicate 1." + (" The repeat runs (`--repeat`) give a first estimate of the "
+                                  "scatter of one run (last column)." if rep_sd else ""), ""]
+    if rows:
+        out += [md_table(["metric", "mean", "sd between seeds", "df", "CV", "95 % half-width of a "
+                          "cell mean", "sd between builds (repeat runs)"], rows), ""]
+    return "\n".join(out)
+
+
+def section_repeats(res, pairs, repeat_dirs, rep_sd, info):
+    """Cases run again (another build or session) in other results folders, side by side."""
     out = ["## Repeat runs", ""]
-    if not rows:
+    if not pairs:
         return "\n".join(out + ["No case of this study was found in the repeat folders "
-                                 f"({', '.join(str(d) for d in repeat_dirs)}).", ""])
+                                f"({', '.join(str(d) for d in repeat_dirs)}).", ""])
+    rows, diffs = [], {k: [] for k, _ in REPEAT_KEYS}
+    for cid, rdir, rs in pairs:
+        b0 = info.provenances.get(cid, {}).get("commit", "?")
+        b1 = (read_json(Path(rdir) / cid / "provenance.json") or {}).get("commit", "?")
+        row = [cid, f"{b0} / {b1}"]
+        for k, _ in REPEAT_KEYS:
+            a, b = res.value(cid, k), rs.get(k)
+            if a is None or not isinstance(b, (int, float)):
+                row.append("-")
+                continue
+            rel = (b - a) / abs(a) if a else float("nan")
+            diffs[k].append(rel)
+            row.append(f"{fmt(a)} / {fmt(b)} ({100 * rel:+.1f} %)")
+        rows.append(row)
     out += [f"Cases run a second time into {', '.join(f'`{d}`' for d in repeat_dirs)} (same "
-            "study file, each specimen generated anew by the same procedure; build of the batch "
-            "/ of the repeat). The "
-            "differences are those between two realisations of the same test, and set the "
-            "resolution of the comparisons below: a difference between two cases smaller than "
-            "these says nothing.", "",
-            md_table(["case", "builds"] + [f"{label} batch / repeat" for _, label in REPEAT_KEYS],
+            "study file and seed, on another build or session; build of the batch / of the "
+            "repeat). Rounding differences between builds grow into another realisation of the "
+            "same test: the differences below are one more measure of the scatter that the "
+            "replicates measure between seeds. They are reported as a scatter estimate, not "
+            "counted as replicates: each repeats a seed the study already has, and the "
+            "comparisons paired by seed would count it twice.", "",
+            md_table(["case", "builds"] + [f"{name} batch / repeat" for _, name in REPEAT_KEYS],
                      rows), ""]
     peak = [abs(v) for v in diffs["peak_shear_stress_kPa"]]
     dy = [abs(v) for v in diffs["final_vertical_disp_mm"]]
     if peak:
         out += [f"Largest difference over {len(peak)} repeated case(s): peak shear stress "
-                f"{100 * max(peak):.1f} % (median {100 * float(np.median(peak)):.1f} %), final "
-                f"vertical displacement {100 * max(dy):.1f} % (median "
-                f"{100 * float(np.median(dy)):.1f} %)." if dy else "", ""]
+                f"{100 * max(peak):.1f} % (median {100 * float(np.median(peak)):.1f} %)" +
+                (f", final vertical displacement {100 * max(dy):.1f} % (median "
+                 f"{100 * float(np.median(dy)):.1f} %)" if dy else "") + ".", ""]
+    if rep_sd:
+        out += ["Standard deviation of one run from these pairs (a difference of two runs of "
+                "the same case has variance 2 sd^2, so sd = sqrt(sum d^2 / 2k) over k pairs): " +
+                "; ".join(f"{k} {fmt(s, 3)} ({n} pairs)" for k, (s, n) in rep_sd.items()) +
+                ". Compare with the scatter between seeds in the section above.", ""]
     return "\n".join(out)
 
 
-def section_tables(data):
+def section_tables(res):
     out = ["## Tables", "",
-           "The collected results of `dem study collect`, rounded to 4 significant digits.", ""]
-    out += ["### summary.csv", ""]
-    if data.summary_csv is not None:
-        df = data.summary_csv
-        out += [md_table(list(df.columns), df.itertuples(index=False, name=None)), ""]
-    else:
-        out += ["summary.csv is missing: run `dem study collect`.", ""]
-    pivots = sorted(data.results.glob("pivot_*.csv"))
-    for p in pivots:
-        try:
-            df = pd.read_csv(p)
-        except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError):
+           "Computed from the cases' summaries (as `dem study collect` writes them to cells.csv "
+           "and summary.csv, which hold every metric), rounded to 4 significant digits; a cell "
+           "shows mean \u00b1 the half-width of its 95 % interval (n).", ""]
+    stale = res.stale_cells()
+    if res.cells_csv is None:
+        out += ["cells.csv is missing (a folder collected before replicates, or not collected): "
+                "the cell statistics below are computed here.", ""]
+    elif stale:
+        out += [f"cells.csv disagrees with the cases for {len(stale)} cell metric(s) (e.g. "
+                f"{', '.join(stale[:3])}): it was collected before some cases finished; run "
+                "`dem study collect`. The tables below follow the cases.", ""]
+    metrics = [(k, n) for k, n in HEADLINE if k in res.metrics()]
+    dims = [d for d in res.dimensions]
+    rows = []
+    for _, c in res.cells().iterrows():
+        rows.append([c.cell] + [value_text(c[d.parameter]) for d in dims] +
+                    [f"{len(c.done)}/{len(c.cases)}"] +
+                    [mean_pm(res.cell_stats(c.cases, k)) for k, _ in metrics])
+    out += ["### Cells (cells.csv)", "",
+            md_table(["cell"] + [d.parameter for d in dims] + ["n"] + [n for _, n in metrics],
+                     rows), ""]
+    rows = []
+    for _, r in res.cases.iterrows():
+        if res.summary(r.case) is None:
             continue
-        header = ["sample \\ mu_r"] + list(df.columns[1:])
-        out += [f"### {p.stem.replace('pivot_', '')} ({p.name})", "",
-                md_table(header, df.itertuples(index=False, name=None)), ""]
-    if not pivots:
-        out += ["### Pivot tables", "", "No pivot_*.csv found: run `dem study collect`.", ""]
+        rows.append([r.case] + [value_text(r[d.parameter]) for d in dims] +
+                    [str(r.replicate), value_text(r.seed) if r.seed is not None and
+                     not (isinstance(r.seed, float) and math.isnan(r.seed)) else "-"] +
+                    [fmt(res.value(r.case, k)) for k, _ in metrics])
+    out += ["### Cases (summary.csv)", "",
+            md_table(["case"] + [d.parameter for d in dims] + ["replicate", "seed"] +
+                     [n for _, n in metrics], rows), ""]
+    pivots = sorted(p.name for p in res.path.glob("pivot_*.csv"))
+    if pivots:
+        out += ["The pivot tables of the means over the first two dimensions (with `_ci95`: the "
+                "half-widths) are in " + ", ".join(f"`{p}`" for p in pivots) + ".", ""]
     return "\n".join(out)
 
 
-def section_figures(data, figures_dir, report_dir):
+def figure_list(res):
+    """(stem, caption) of every figure scripts/figures.py draws for this study."""
+    out = [(f"metrics_vs_{d.parameter}", f"Cell means against {d.parameter}")
+           for d in res.dimensions if d.numeric and len(d.values) > 1]
+    if is_paper(res):
+        for _, suffix, text in res.slices({"sample", "rolling_friction"}):
+            out += [(stem + suffix, caption + (f" ({text})" if text else ""))
+                    for stem, caption in PAPER_FIGURES]
+    else:
+        out += GENERIC_CURVES
+    return out
+
+
+def section_figures(res, figures_dir, report_dir):
+    figs = figure_list(res)
     out = ["## Figures", "",
-           f"Made by `scripts/figures.py` in `{figures_dir}` (each also as PDF).", ""]
+           f"Made by `scripts/figures.py` in `{figures_dir}` (each also as PDF). Curves: the "
+           "mean of a cell's replicates, the band of their range, each replicate thin; points: "
+           "cell means with 95 % intervals; Figs. 11-13: one stated replicate.", ""]
     found = 0
-    for stem, caption in FIGURES:
+    for stem, caption in figs:
         png = figures_dir / f"{stem}.png"
         rel = os.path.relpath(png, report_dir)
         if png.is_file():
             found += 1
             out += [f"**{caption}** ([PDF]({rel[:-4]}.pdf))", "", f"![{caption}]({rel})", ""]
         else:
-            out += [f"**{caption}**: not found ({rel}); run `scripts/figures.py {data.results}`.",
-                    ""]
-    out.insert(3, f"{found} of {len(FIGURES)} figures found.\n")
+            out += [f"**{caption}**: not found ({rel}); run `scripts/figures.py {res.path}`.", ""]
+    out.insert(3, f"{found} of {len(figs)} figures found.\n")
     return "\n".join(out)
 
 
@@ -1026,14 +1307,22 @@ SECTIONS = [
 ]
 
 
-def section_conclusions(checks):
-    out = ["## The paper's conclusions against the data", "",
-           "Each section paraphrases a part of the paper, lists its claims with the rule used and "
-           "the numbers, and gives a verdict (the section's verdict combines its claims: all "
-           "reproduced, none, or some). mu_r is the ball-ball rolling coefficient.", "",
-           "### Verdicts at a glance", "",
-           md_table(["claim", "", "verdict", "numbers"],
-                    [[c.cid, c.claim, c.verdict, c.key_numbers] for c in checks.values()]), ""]
+def section_conclusions(checks, slice_text, n_seeds):
+    title = "## The paper's conclusions against the data" + (f" ({slice_text})"
+                                                             if slice_text else "")
+    out = [title, "",
+           "Each section paraphrases a part of the paper, lists its claims with the test used "
+           "and the numbers, and gives a verdict (the section's verdict combines its claims as a "
+           "claim combines its effects; see the head of scripts/report.py). mu_r is the "
+           "ball-ball rolling coefficient. An estimate is given with its 95 % interval and n, "
+           "the seeds it rests on.", ""]
+    if n_seeds <= 1:
+        out += ["With one seed per cell (n = 1) no effect has an interval: every claim is "
+                "\"not resolved (n = 1)\", with the observed number; the likely reasons say what "
+                "the repeat runs, if given, suggest about the scatter.", ""]
+    out += ["### Verdicts at a glance", "",
+            md_table(["claim", "", "verdict", "estimates [95 % interval] (n)"],
+                     [[c.cid, c.claim, c.verdict, c.key_numbers] for c in checks.values()]), ""]
     for title, paraphrase, ids, home in SECTIONS:
         verdict = combine(checks[i].verdict for i in ids)
         parts = ", ".join(f"{i} {checks[i].verdict}" for i in ids)
@@ -1043,128 +1332,158 @@ def section_conclusions(checks):
         if shown:
             where = {i: t.split(":")[0] for t, _, _, h in SECTIONS for i in h}
             out += ["Claims of this part tested in detail in another section:", "",
-                    md_table(["claim", "", "verdict", "numbers", "details"],
+                    md_table(["claim", "", "verdict", "estimates", "details"],
                              [[i, checks[i].claim, checks[i].verdict, checks[i].key_numbers,
                                where.get(i, "-")] for i in shown]), ""]
         out += [checks[i].markdown() for i in ids if i in home]
     return "\n".join(out)
 
 
-def section_notes(data, facts):
+def section_notes(res):
+    done = res.done()
     notes = []
     first = []
-    for (s, m), cid in sorted(data.grid.items()):
-        ts = data.timeseries(s, m)
-        if ts is not None and len(ts):
-            first.append((ts.shear_stress_kPa.iloc[0], cid))
+    for c in done:
+        ts = res.timeseries(c)
+        if ts is not None and len(ts) and "shear_stress_kPa" in ts.columns:
+            first.append((ts.shear_stress_kPa.iloc[0], c))
     if first:
-        lo = min(first)
         notes.append(f"The shear stress at u = 0 (the consolidated state) ranges from "
-                     f"{min(first)[0]:.1f} to {max(first)[0]:.1f} kPa (lowest: {lo[1]}): the "
-                     "specimen pushes unevenly on the upper side walls before shearing.")
-    contr = [c for (s, m), c in data.grid.items()
-             if (data.get(s, m, "largest_contraction_mm") or 0) > 0]
+                     f"{min(first)[0]:.1f} to {max(first)[0]:.1f} kPa (lowest: {min(first)[1]}): "
+                     "the specimen pushes unevenly on the upper side walls before shearing.")
+    contr = [c for c in done if (res.value(c, "largest_contraction_mm") or 0) > 0]
     notes.append(f"Initial contraction (the paper: every specimen contracts before it dilates) "
-                 f"appears in {len(contr)} of {len(data.grid)} cases"
-                 + (f" ({', '.join(sorted(contr))})" if contr else "") + ".")
-    rising = 0
-    for (s, m) in data.grid:
-        ts = data.timeseries(s, m)
-        if ts is not None and len(ts) > 5:
+                 f"appears in {len(contr)} of {len(done)} cases.")
+    rising, timed = 0, 0
+    for c in done:
+        ts = res.timeseries(c)
+        if ts is not None and len(ts) > 5 and "vertical_disp_mm" in ts.columns:
+            timed += 1
             u, v = ts.shear_disp_mm.to_numpy(), ts.vertical_disp_mm.to_numpy()
             tail = u >= 0.8 * u.max()
             slope_end = np.polyfit(u[tail], v[tail], 1)[0]
             slope_all = v[-1] / u[-1] if u[-1] else 0
             rising += slope_end > 0.5 * slope_all > 0
-    notes.append(f"The vertical displacement is still rising at the end of shear (slope over the "
-                 f"last 20 % above half the mean slope) in {rising} of {len(data.grid)} cases: the "
-                 "dilation has not levelled off as in the paper's Fig. 7.")
-    if facts.peak_at_end:
-        notes.append(f"{len(facts.peak_at_end)} cases peak in the last 5 % of the displacement, "
-                     "so their peak may not be reached: " + ", ".join(
-                         data.grid[k] for k in sorted(facts.peak_at_end)) + ".")
-    zup = [data.grid[(s, m)] for (s, m) in data.grid
-           if (data.get(s, m, "coordination_final") or 0) >
-           (data.get(s, m, "coordination_initial") or 1e9)]
+    if timed:
+        notes.append(f"The vertical displacement is still rising at the end of shear (slope over "
+                     f"the last 20 % above half the mean slope) in {rising} of {timed} cases: the "
+                     "dilation has not levelled off as in the paper's Fig. 7.")
+    cfgs = [res.case_json(c, "config.resolved.json") for c in done]
+    cfg = next((x for x in cfgs if x), None) or {}
+    disp = 1e3 * (cfg.get("shear", {}) or {}).get("displacement", np.nan)
+    at_end = [c for c in done if np.isfinite(disp) and
+              (res.value(c, "shear_disp_at_peak_mm") or 0) >= 0.95 * disp]
+    if at_end:
+        notes.append(f"{len(at_end)} cases peak in the last 5 % of the displacement, so their "
+                     "peak may not be reached: " + ", ".join(at_end) + ".")
+    zup = [c for c in done if (res.value(c, "coordination_final") or 0) >
+           (res.value(c, "coordination_initial") or 1e9)]
     if zup:
-        notes.append(f"Z increases during shear in {', '.join(sorted(zup))} (the paper: Z falls "
-                     "during shear).")
-    err = [(data.get(s, m, "normal_stress_mean_error"), data.grid[(s, m)]) for (s, m) in data.grid
-           if data.get(s, m, "normal_stress_mean_error") is not None]
-    high = sorted(c for e, c in err if abs(e) > 0.01)
+        notes.append(f"Z increases during shear in {len(zup)} of {len(done)} cases (the paper: Z "
+                     "falls during shear).")
+    err = [(e, c) for c in done if (e := res.value(c, "normal_stress_mean_error")) is not None]
+    high = [c for e, c in err if abs(e) > 0.01]
     if err:
         notes.append(f"Mean normal stress error during shear: {min(e for e, _ in err):+.4f} to "
                      f"{max(e for e, _ in err):+.4f}; above the 1 % the protocol asks in "
                      f"{len(high)} cases" + (f" ({', '.join(high)})" if high else "") + ".")
-    inert = [(data.get(s, m, "inertial_number"), s) for (s, m) in data.grid
-             if data.get(s, m, "inertial_number") is not None]
-    over = sorted({s for i, s in inert if i > 1e-3})
+    inert = [i for c in done if (i := res.value(c, "inertial_number")) is not None]
     if inert:
-        notes.append(f"Inertial number {min(i for i, _ in inert):.2g} to "
-                     f"{max(i for i, _ in inert):.2g}; above 1e-3 (not quasi-static) for "
-                     + (", ".join(over) if over else "no sample") + ".")
-    unconv = [data.grid[k] for k in data.grid
-              if data.get(*k, "stages.consolidate.converged") == 0.0]
-    notes.append("Consolidation converged in every case." if not unconv else
-                 f"Consolidation did not converge in: {', '.join(sorted(unconv))}.")
-    cells = data.config.get("output", {})
-    box = data.config.get("box", {})
-    if cells.get("map_nx") and box.get("length"):
-        cell = 1e3 * box["length"] / cells["map_nx"]
-        d50 = max((v for v in facts.d50.values() if v), default=None)
-        if d50:
-            notes.append(f"The porosity map cells are {cell:.2g} mm wide, against d50 up to "
-                         f"{d50:.2g} mm: single cells are grain-scale noise (Fig. 13 shows "
-                         "3 x 3-cell windows).")
+        notes.append(f"Inertial number {min(inert):.2g} to {max(inert):.2g}; above 1e-3 (not "
+                     f"quasi-static) in {sum(i > 1e-3 for i in inert)} of {len(inert)} cases.")
+    conv = [c for c in done if res.value(c, "stages.consolidate.converged") == 0.0]
+    if any(res.value(c, "stages.consolidate.converged") is not None for c in done):
+        notes.append("Consolidation converged in every case." if not conv else
+                     f"Consolidation did not converge in: {', '.join(conv)}.")
+    out_cfg, box = cfg.get("output", {}), cfg.get("box", {})
+    d50 = [v for c in done if (v := res.value(c, "specimen.d50_mm"))]
+    if out_cfg.get("map_nx") and box.get("length") and d50:
+        cell = 1e3 * box["length"] / out_cfg["map_nx"]
+        notes.append(f"The porosity map cells are {cell:.2g} mm wide, against d50 up to "
+                     f"{max(d50):.2g} mm: single cells are grain-scale noise (Fig. 13 shows "
+                     "3 x 3-cell windows).")
     return "\n".join(["## Notes on the data", "",
                       "Things in the data worth knowing before reading the verdicts.", ""] +
                      [f"- {n}" for n in notes] + [""])
 
 
-def write_report(data, paper, figures_dir, out_path, repeat_dirs=()):
-    facts = Facts(data, paper)
-    checks = build_checks(data, facts)
+def write_report(res, paper, figures_dir, out_path, repeat_dirs=()):
+    info = RunInfo(res)
+    pairs = repeat_pairs(res, repeat_dirs)
+    rep_sd = repeat_scatter(res, pairs)
+    all_checks = []
+    conclusions = []
+    if is_paper(res):
+        slices = res.slices({"sample", "rolling_friction"})
+        for fixed, _, text in slices:
+            data = PaperData(res, fixed)
+            if not data.done:
+                conclusions.append("\n".join([
+                    f"## The paper's conclusions against the data ({text})", "",
+                    "No case of this slice has a summary yet.", ""]))
+                continue
+            facts = Facts(data, paper, rep_sd)
+            checks = build_checks(data, facts)
+            all_checks += [(text, c) for c in checks.values()]
+            conclusions.append(section_conclusions(checks, text if len(slices) > 1 else "",
+                                                   facts.seeds))
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    overall = combine(c.verdict for c in checks.values())
-    counts = {v: sum(c.verdict == v for c in checks.values())
-              for v in (REPRODUCED, PARTLY, NOT, NOT_EVALUATED)}
-    head = [f"# Reproduction report: study `{data.name}`", "",
-            f"Generated by `scripts/report.py` on {now} from `{data.results}`. It compares the "
-            "results with *DEM modeling direct shearing behavior of sand considering anti-rotation "
-            f"of particle* (PFC2D, 150 kPa). Overall: {overall}; of {len(checks)} claims, " +
-            ", ".join(f"{n} {v}" for v, n in counts.items() if n) + ".", ""]
-    parts = [section_setup(data, paper), section_runtime(data)]
+    head = [f"# {'Reproduction report' if is_paper(res) else 'Report'}: study `{res.name}`", ""]
+    intro = f"Generated by `scripts/report.py` on {now} from `{res.path}`."
+    if all_checks:
+        counts = {v: sum(c.verdict == v for _, c in all_checks) for v in VERDICTS}
+        overall = combine(c.verdict for _, c in all_checks)
+        intro += (" It compares the results with *DEM modeling direct shearing behavior of sand "
+                  "considering anti-rotation of particle* (PFC2D, 150 kPa), claim by claim, with "
+                  f"statistics over the replicates. Overall: {overall}; of {len(all_checks)} "
+                  "claims" + (f" (over {len(conclusions)} slices)" if len(conclusions) > 1 else "")
+                  + ", " + ", ".join(f"{n} {v}" for v, n in counts.items() if n) + ".")
+    else:
+        intro += (" The study does not have both the `sample` and the `rolling_friction` "
+                  "dimensions of the paper, so it gets its tables, its scatter and its figures, "
+                  "without the paper's claims.")
+    head += [intro, ""]
+    parts = [section_setup(res, paper), section_runtime(res, info),
+             section_scatter(res, rep_sd)]
     if repeat_dirs:
-        parts.append(section_repeats(data, repeat_dirs))
-    parts += [section_tables(data),
-             section_figures(data, figures_dir, out_path.parent), section_conclusions(checks),
-             section_notes(data, facts)]
+        parts.append(section_repeats(res, pairs, repeat_dirs, rep_sd, info))
+    parts += [section_tables(res), section_figures(res, figures_dir, out_path.parent)]
+    parts += conclusions
+    parts.append(section_notes(res))
     out_path.write_text("\n".join(head + parts).rstrip() + "\n")
-    return checks
+    return all_checks
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("results", help="study results folder (with study.json)")
+    ap.add_argument("results", help="study results folder (study.json or summary.csv)")
     ap.add_argument("--paper-study-file", default=str(REPO / "studies" / "paper.json"),
                     help="the study file of the full paper study (default studies/paper.json)")
     ap.add_argument("--out", help="report file (default RESULTS_DIR/REPORT.md)")
     ap.add_argument("--figures", help="figures folder (default RESULTS_DIR/figures)")
     ap.add_argument("--repeat", action="append", default=[], metavar="DIR",
                     help="a results folder holding some of the same cases run again (another "
-                         "build or session); the report compares them (may be repeated)")
+                         "build or session); reported as a scatter estimate (may be repeated)")
+    ap.add_argument("--where", action="append", default=[], metavar="PARAMETER=VALUE",
+                    help="only the cases at this value of a dimension (repeatable)")
     args = ap.parse_args(argv)
-    for d in args.repeat:
-        if not Path(d).is_dir():
-            raise SystemExit(f"error: --repeat {d}: no such folder")
-    data = StudyData(args.results)
-    out = Path(args.out) if args.out else data.results / "REPORT.md"
-    figures = Path(args.figures) if args.figures else data.results / "figures"
+    try:
+        for d in args.repeat:
+            if not Path(d).is_dir():
+                raise ResultsError(f"--repeat {d}: no such folder")
+        res = Results(args.results, parse_where(args.where))
+        res.require_done("judge")
+    except ResultsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else res.path / "REPORT.md"
+    figures = Path(args.figures) if args.figures else res.path / "figures"
     out.parent.mkdir(parents=True, exist_ok=True)
-    checks = write_report(data, load_paper(args.paper_study_file), figures.resolve(),
+    checks = write_report(res, load_paper(args.paper_study_file), figures.resolve(),
                           out.resolve(), args.repeat)
-    for c in checks.values():
-        print(f"{c.cid:5s} {c.verdict:18s} {c.claim}")
+    for text, c in checks:
+        print(f"{c.cid:5s} {c.verdict:18s} {c.claim}" + (f" [{text}]" if text else "") +
+              f": {c.key_numbers}")
     print(f"wrote {out}")
     return 0
 

@@ -231,7 +231,9 @@ class Results:
             v = v.get(part) if isinstance(v, dict) else None
         if v is None and isinstance(self.summary(case), dict):
             v = self.summary(case).get(key)  # flat (summary.csv) keys with dots
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        if isinstance(v, bool):
+            return float(v)
+        if not isinstance(v, (int, float, np.integer, np.floating)):
             return None
         return float(v) if np.isfinite(v) else None
 
@@ -292,8 +294,9 @@ class Results:
         for p, v in where.items():
             d = self.dimension(p)
             if d is None:
-                raise ResultsError(f"--where {p}=...: {p} is not a dimension of study {self.name} "
-                                   f"(dimensions: {', '.join(x.parameter for x in self.dimensions)})")
+                names = ", ".join(x.parameter for x in self.dimensions)
+                raise ResultsError(f"--where {p}=...: {p} is not a dimension of study "
+                                   f"{self.name} (dimensions: {names})")
             match = [x for x in d.values if value_text(x) == value_text(v) or
                      (d.numeric and _is_number(v) and math.isclose(x, float(v), rel_tol=1e-12))]
             if not match:
