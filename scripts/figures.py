@@ -5,12 +5,14 @@ paper's Figs. 4-13 when the study has its dimensions.
 Usage:
     /usr/bin/python3 scripts/figures.py RESULTS_DIR [--out DIR] [--replicate K]
                      [--where PARAMETER=VALUE ...] [--metric NAME ...] [--map-window K]
+                     [--formats png,pdf]
 
 RESULTS_DIR is a folder written by `dem study run` / `dem study collect`, or a committed results
 folder (summary.csv and timeseries/ only); scripts/results.py reads it (any dimensions, any
 replicates). Only the CSV, JSON and HDF5 outputs are read; nothing is recomputed by the engine.
 
-Every study gets, in DIR (default RESULTS_DIR/figures), each as PNG (150 dpi) and PDF:
+Every study gets, in DIR (default RESULTS_DIR/figures), each as PNG (150 dpi) and PDF (or the
+--formats asked for):
 
     metrics_vs_<dimension>   for each numeric dimension: a panel per metric (--metric, default
                              the peak and residual shear stress, the final vertical displacement
@@ -733,9 +735,9 @@ def generic_figures(res, metrics, with_curves):
     return out
 
 
-def save(fig, out, stem):
+def save(fig, out, stem, formats=("png", "pdf")):
     written = []
-    for ext in ("png", "pdf"):
+    for ext in formats:
         path = out / f"{stem}.{ext}"
         if ext == "pdf":
             # No creation date in the PDF: the same data give the same file.
@@ -784,9 +786,14 @@ def main(argv=None):
                          + ", ".join(DEFAULT_METRICS) + ")")
     ap.add_argument("--map-window", type=int, default=3, metavar="K",
                     help="fig13: porosity of K x K-cell windows (odd K; 1: the cells; default 3)")
+    ap.add_argument("--formats", default="png,pdf", metavar="LIST",
+                    help="file formats, comma-separated: png, pdf (default png,pdf)")
     args = ap.parse_args(argv)
     if args.map_window < 1 or args.map_window % 2 == 0:
         ap.error("--map-window must be an odd number >= 1")
+    formats = [f.strip() for f in args.formats.split(",") if f.strip()]
+    if not formats or any(f not in ("png", "pdf") for f in formats):
+        ap.error("--formats takes png, pdf or png,pdf")
     try:
         res, figs = plan(args)
     except ResultsError as e:
@@ -804,7 +811,7 @@ def main(argv=None):
         except NotDrawn as e:
             note(f"{stem}: not drawn: {e}")
             continue
-        written += save(fig, out, stem)
+        written += save(fig, out, stem, formats)
         plt.close(fig)
     print("files written:")
     for path in written:
