@@ -38,7 +38,7 @@ if [ -d "$keep/repeat" ]; then repeat=(--repeat "$keep/repeat"); fi
 /usr/bin/python3 "$here/scripts/report.py" "$results" "${repeat[@]}"
 # Keep the small results in the repository: tables, time series (thinned), figures, report.
 mkdir -p "$keep/figures" "$keep/timeseries"
-cp "$results"/summary.csv "$results"/pivot_*.csv "$results/REPORT.md" "$keep/"
+cp "$results"/summary.csv "$results"/cells.csv "$results"/pivot_*.csv "$results/REPORT.md" "$keep/"
 cp "$results"/figures/*.png "$results"/figures/*.pdf "$keep/figures/" 2>/dev/null || true
 for f in "$results"/timeseries/*.csv; do
   awk 'NR == 1 || NR % 2 == 0' "$f" > "$keep/timeseries/$(basename "$f")"
