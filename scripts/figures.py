@@ -136,11 +136,7 @@ class PaperGrid:
     def __init__(self, res, fixed, replicate=1):
         self.res, self.fixed, self.replicate = res, fixed, replicate
         df = res.cases_where(fixed)
-        self.samples = [s for s in res.dimension("sample").values if s in set(df["sample"])]
-        self.mus = sorted(set(df["rolling_friction"]))
-        self.cells = {}
-        for (s, m), g in df.groupby(["sample", "rolling_friction"], sort=False):
-            self.cells[(s, float(m))] = list(g.sort_values("replicate").case)
+        self.samples, self.mus, self.cells = res.paper_cells(fixed)
         # The cases drawn in Figs. 11-13: replicate K of each cell.
         self.grid = {}
         for key, ids in self.cells.items():
@@ -574,8 +570,9 @@ def fig_fabric_roses(study):
             ax.bar(mids, full, width=width, color=np.where(in_sector, "darkorange", "steelblue"),
                    edgecolor="white", lw=0.4)
             share = rose[(edges[:-1] >= SECTOR[0]) & (edges[:-1] < SECTOR[1])].sum()
-            ax.text(0.5, -0.13, f"[100,160)\u00b0: {100 * share:.1f} %", transform=ax.transAxes,
-                    ha="center", va="top", fontsize=8.5, color="darkorange", weight="bold")
+            # As the axis label, so that the layout keeps room for it under the rose.
+            ax.set_xlabel(f"[100,160)\u00b0: {100 * share:.1f} %", fontsize=8.5,
+                          color="darkorange", weight="bold", labelpad=2)
     label_grid(study, axes, polar=True)
     fig.suptitle("Contact normal fabric after shearing (10\u00b0 bins, fraction of contacts, "
                  "mirrored; shaded: the [100\u00b0, 160\u00b0) sector and its share)")

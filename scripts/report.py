@@ -306,11 +306,7 @@ class PaperData:
     def __init__(self, res, fixed):
         self.res, self.fixed = res, fixed
         df = res.cases_where(fixed)
-        self.samples = [s for s in res.dimension("sample").values if s in set(df["sample"])]
-        self.mus = sorted(set(df["rolling_friction"]))
-        self.cells = {}
-        for (s, m), g in df.groupby(["sample", "rolling_friction"], sort=False):
-            self.cells[(s, float(m))] = list(g.sort_values("replicate").case)
+        self.samples, self.mus, self.cells = res.paper_cells(fixed)
         self.cases = [c for c in df.case]
         self.done = [c for c in self.cases if res.summary(c) is not None]
         seeds = {}

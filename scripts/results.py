@@ -343,6 +343,18 @@ class Results:
             rows.append(row)
         return pd.DataFrame(rows)
 
+    def paper_cells(self, fixed):
+        """The paper's grid of a slice (fixed values of the other dimensions): the samples (in
+        matrix order), the rolling coefficients (ascending) and {(sample, mu_r): [case ids by
+        replicate]}. Needs the dimensions sample and rolling_friction."""
+        df = self.cases_where(fixed)
+        samples = [s for s in self.dimension("sample").values if s in set(df["sample"])]
+        mus = sorted(set(df["rolling_friction"]))
+        cells = {}
+        for (s, m), g in df.groupby(["sample", "rolling_friction"], sort=False):
+            cells[(s, float(m))] = list(g.sort_values("replicate").case)
+        return samples, mus, cells
+
     def replicate_values(self, case_ids, key):
         """[(replicate, seed, value)] of the cases with a value; key is a summary key or a
         function of the case id."""

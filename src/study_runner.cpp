@@ -298,8 +298,10 @@ double case_cost(const StudyCase& c) {
 }
 
 std::string status_table(const Study& s, const fs::path& dir, double* eta_out, int jobs) {
-  std::string out =
-      fmt::format("{:<24} {:<11} {:<12} {:>7}  {}\n", "case", "state", "stage", "done", "detail");
+  std::size_t w = 24;  // the case column: the longest id
+  for (const auto& c : s.cases) w = std::max(w, c.id.size());
+  std::string out = fmt::format("{:<{}} {:<11} {:<12} {:>7}  {}\n", "case", w, "state", "stage",
+                                "done", "detail");
   std::map<std::string, std::pair<double, int>> sample_time;  // sample -> (sum wall s, n)
   double remaining = 0.0, done_seconds = 0.0, done_cost = 0.0;
   int unknown = 0;
@@ -322,7 +324,7 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
     const double f = overall_fraction(st);
     std::string state = st.state;
     if (state == "interrupted" || (state == "pending" && st.resumable)) state = "resumable";
-    out += fmt::format("{:<24} {:<11} {:<12} {:>6.1f}%  {}\n", c->id, state, st.stage, 100.0 * f,
+    out += fmt::format("{:<{}} {:<11} {:<12} {:>6.1f}%  {}\n", c->id, w, state, st.stage, 100.0 * f,
                        st.state == "failed" ? st.message : st.detail);
     if (st.state == "done" || st.state == "failed") continue;
     const auto it = sample_time.find(c->config.sample);

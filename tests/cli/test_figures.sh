@@ -3,7 +3,8 @@
 # (scripts/results.py), the figures, the report and the one-case plot, run by ctest as
 #   bash tests/cli/test_figures.sh <path-to-dem> <source-dir>
 # It checks:
-#   1. a replicate study (coarse sand in an 8 x 4 mm box, 2 mu_r x 3 replicates, run first with 1
+#   1. bad "replicates" values (exit 2, the JSON path, nothing written); a replicate study (coarse
+#      sand in an 8 x 4 mm box, 2 mu_r x 3 replicates, run first with 1
 #      replicate, then with 3, which keeps the 2 cases already run): `study status` shows cells and
 #      replicates; cells.csv holds, for every metric, the mean, sd, n and Student t 95 % interval
 #      computed here by hand from the cases' summary.json (t(0.975; 2) in closed form, 1e-12); the
@@ -130,6 +131,13 @@ study_file() {  # name replicates matrix
     "$1" "$2" "$base" "$samples" "$3" > "$1.json"
 }
 matrix='[{"parameter": "sample", "values": ["coarse"]}, {"parameter": "rolling_friction", "values": [0, 0.3]}]'
+# Bad replicates: exit 2, the file and /replicates named, no results folder.
+for bad in 0 -1 2.5 '"3"' true; do
+  study_file badrep "$bad" "$matrix"
+  rc=0
+  "$dem" study run badrep.json --results B --quiet > bad.out 2> bad.err || rc=$?
+  expect_rejected "\"replicates\": $bad" "/replicates:" badrep.json B "$rc" bad.err
+done
 study_file rep 1 "$matrix"
 R=$work/R
 if "$dem" study run rep.json --results "$R" --jobs 2 --quiet > rep1.log 2>&1; then
