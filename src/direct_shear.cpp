@@ -443,7 +443,7 @@ class ShearStage final : public Stage {
     return {{"y0", y0_},         {"length", length_},   {"total", total_},     {"every", every_},
             {"step", step_},     {"rows", rows_},       {"peak", peak_},       {"peak_u", peak_u_},
             {"min_dy", min_dy_}, {"err_sum", err_sum_}, {"res_sum", res_sum_}, {"res_n", res_n_},
-            {"u", u_},           {"tau", tau_}};
+            {"u", u_},           {"tau", tau_},         {"e0", e0_},           {"e1", e1_}};
   }
   void restore(const nlohmann::json& j) override {
     y0_ = j.at("y0").get<double>();
