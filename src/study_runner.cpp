@@ -4,6 +4,7 @@
 #include <omp.h>
 #include <signal.h>
 #include <sys/file.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -468,8 +469,18 @@ int study_run(const StudyOptions& o) {
         continue;
       }
       const std::string log = (dir / c->id / "log.txt").string();
+      const pid_t runner = ::getpid();
       const pid_t pid = ::fork();
       if (pid == 0) {
+        // The case dies with the runner, however the runner ends (SIGKILL included): the kernel
+        // sends it SIGTERM then (as the runner does on SIGINT/SIGTERM), and the case's lock goes
+        // with it. The setting survives exec. If the runner died before it was made, the parent
+        // is already another process: stop here. The runner's handlers are dropped first, so
+        // that a signal before exec ends this process too.
+        std::signal(SIGINT, SIG_DFL);
+        std::signal(SIGTERM, SIG_DFL);
+        ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (::getppid() != runner) std::_Exit(143);
         const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (fd >= 0) {
           ::dup2(fd, 1);

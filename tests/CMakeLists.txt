@@ -20,7 +20,7 @@ foreach(src ${GRANSHEAR_TEST_SOURCES})
   # Passive OpenMP waiting: the determinism test runs more threads than this machine has cores,
   # and spinning threads would then wait for each other's time slices.
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} ENVIRONMENT OMP_WAIT_POLICY=PASSIVE
-                       DISCOVERY_TIMEOUT 60)
+                       FIXTURES_REQUIRED hermetic DISCOVERY_TIMEOUT 60)
 endforeach()
 
 # Command-line tests (shell scripts driving build/dem), one ctest each. The bound is generous:
@@ -29,9 +29,22 @@ file(GLOB GRANSHEAR_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/
 foreach(script ${GRANSHEAR_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:dem> ${CMAKE_SOURCE_DIR})
-  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 900)
+  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 900 FIXTURES_REQUIRED hermetic)
 endforeach()
 
-# The Slurm job array against a real single-node Slurm (installed and started by the script).
+# The Slurm job array against a real single-node Slurm of the script's own (its daemons,
+# configuration, munge key and socket in a temporary folder, beside any Slurm of the machine).
 add_test(NAME slurm.job_array COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/slurm_test.sh $<TARGET_FILE:dem>)
-set_tests_properties(slurm.job_array PROPERTIES LABELS regression TIMEOUT 900 RUN_SERIAL TRUE)
+set_tests_properties(slurm.job_array PROPERTIES LABELS regression TIMEOUT 900 RUN_SERIAL TRUE
+                                                FIXTURES_REQUIRED hermetic)
+
+# The suite must leave the machine's Slurm and munge alone: before every other test, the
+# configuration and daemons are recorded and three sentinel processes named slurmctld, slurmd and
+# munged are started; after all of them, the state must be the same and the sentinels alive.
+set(GRANSHEAR_HERMETIC_DIR ${CMAKE_BINARY_DIR}/hermetic)
+add_test(NAME hermetic.record COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hermetic/sentinel_start.sh
+                                      ${GRANSHEAR_HERMETIC_DIR})
+add_test(NAME hermetic.unchanged COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hermetic/sentinel_check.sh
+                                         ${GRANSHEAR_HERMETIC_DIR})
+set_tests_properties(hermetic.record PROPERTIES LABELS unit FIXTURES_SETUP hermetic TIMEOUT 60)
+set_tests_properties(hermetic.unchanged PROPERTIES LABELS unit FIXTURES_CLEANUP hermetic TIMEOUT 60)

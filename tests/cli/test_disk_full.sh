@@ -11,20 +11,37 @@ if [ "$(id -u)" -ne 0 ]; then
   exit 0
 fi
 mnt=$(mktemp -d)
+# The tmpfs is unmounted on every exit path (end, failure, SIGINT, SIGTERM): the run is ended
+# first (by its pid), lazily if something still holds the mount; the folder is removed only once
+# nothing is mounted on it.
+run_pid=''
+cleanup() {
+  if [ -n "$run_pid" ]; then kill -KILL "$run_pid" 2>/dev/null || true; wait "$run_pid" 2>/dev/null || true; fi
+  if mountpoint -q "$mnt"; then umount "$mnt" 2>/dev/null || umount -l "$mnt" 2>/dev/null || true; fi
+  mountpoint -q "$mnt" || rmdir "$mnt" 2>/dev/null || true
+  rm -f "$mnt.err"
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
 if ! mount -t tmpfs -o size=300k tmpfs "$mnt" 2>/dev/null; then
-  rmdir "$mnt"
   echo "SKIPPED: cannot mount a tmpfs here"
   exit 0
 fi
-trap 'umount "$mnt" 2>/dev/null || true; rmdir "$mnt" 2>/dev/null || true' EXIT
 failures=0
 fail() {
   echo "FAIL: $*"
   failures=$((failures + 1))
 }
 set +e
-err=$("$dem" run "$src/studies/cases/small-coarse.json" --out "$mnt/c" --threads 1 --quiet 2>&1 >/dev/null)
+"$dem" run "$src/studies/cases/small-coarse.json" --out "$mnt/c" --threads 1 --quiet \
+  >/dev/null 2>"$mnt.err" &
+run_pid=$!
+wait "$run_pid"
 code=$?
+run_pid=''
+err=$(cat "$mnt.err")
+rm -f "$mnt.err"
 set -e
 [ "$code" -ne 0 ] || fail "a run on a full disk exited 0"
 echo "$err" | grep -q "disk full" || fail "the error does not say the disk is full: $err"
