@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "input_bounds.hpp"
 #include "json_input.hpp"
 #include "scene.hpp"
 
@@ -175,6 +176,7 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
     p.finish();
   }
   root.finish();
+  check_case_bounds(c, file, path);  // the work it implies, before any is done
   return c;
 }
 

@@ -13,6 +13,7 @@
 #include "bench.hpp"
 #include "case_config.hpp"
 #include "direct_shear.hpp"
+#include "input_bounds.hpp"
 #include "json_input.hpp"
 #include "scene.hpp"
 #include "scene_runner.hpp"
@@ -90,6 +91,19 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", fmt::format("granshear {} ({})", gs::kVersion, gs::kGitCommit));
   app.require_subcommand(1);
   const std::string cmdline = join_args(argc, argv);
+  // Bounds of the work an input may imply (input_bounds.hpp); 0: the default.
+  double max_particles = 0, max_steps = 0;
+  const auto add_limits = [&](CLI::App* c) {
+    c->add_option("--max-particles", max_particles,
+                  fmt::format("Refuse inputs that imply more disks (default {:.0f})",
+                              gs::input_limits().max_particles))
+        ->check(CLI::PositiveNumber);
+    c->add_option(
+         "--max-steps", max_steps,
+         fmt::format("Refuse inputs that imply more time steps in one stage (default {:.0e})",
+                     gs::input_limits().max_steps))
+        ->check(CLI::PositiveNumber);
+  };
 
   SimulateOptions sim;
   auto* s =
@@ -99,6 +113,7 @@ int main(int argc, char** argv) {
   s->add_option("--threads", sim.threads, "OpenMP threads (default: all cores)")
       ->check(CLI::PositiveNumber);
   s->add_flag("--quiet", sim.quiet, "No progress output");
+  add_limits(s);
 
   RunOptions run;
   auto* r =
@@ -115,6 +130,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   r->add_option("--specimen-cache", run.specimen_cache,
                 "Folder where prepared specimens are kept and reused");
+  add_limits(r);
 
   gs::StudyOptions study;
   auto* st =
@@ -124,6 +140,7 @@ int main(int argc, char** argv) {
     c->add_option("study", study.study_file, "Study file (JSON), see docs/study-format.md")
         ->required();
     c->add_option("--results", study.results, "Results folder (default: results/<study name>)");
+    add_limits(c);  // the study's keys max_particles / max_steps, overridden
   };
   auto* st_run = st->add_subcommand(
       "run", "Run every unfinished case (resuming from checkpoints), then collect");
@@ -182,6 +199,14 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (max_particles > 0) {
+    gs::input_limits().max_particles = study.max_particles = max_particles;
+    gs::input_limits().particles_from_command_line = true;
+  }
+  if (max_steps > 0) {
+    gs::input_limits().max_steps = study.max_steps = max_steps;
+    gs::input_limits().steps_from_command_line = true;
   }
   try {
     if (*s) return run_simulate(sim, cmdline);

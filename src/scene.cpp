@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "input_bounds.hpp"
 #include "json_input.hpp"
 
 namespace gs {
@@ -100,6 +101,8 @@ Particles load_particles_csv(const std::string& path) {
     if (v.size() != col.size())
       throw InputError(fmt::format("{}: line {}: expected {} values, got {}", path, lineno,
                                    col.size(), v.size()));
+    if (static_cast<double>(p.size()) >= input_limits().max_particles)  // stop reading here
+      check_particles(static_cast<double>(p.size() + 1), fmt::format("{}: line {}", path, lineno));
     const auto get = [&](const char* k) { return col.count(k) ? v[col[k]] : 0.0; };
     if (!(get("r") > 0.0))
       throw InputError(fmt::format("{}: line {}: radius must be > 0", path, lineno));
@@ -172,6 +175,7 @@ Scene parse_scene(const nlohmann::json& doc, const std::string& file) {
     }
   } else if (pn.is_array()) {
     if (pn.size() == 0) pn.fail("no particles");
+    check_particles(static_cast<double>(pn.size()), file + ": /particles");
     for (std::size_t k = 0; k < pn.size(); ++k) {
       JsonNode q = pn.at(k);
       if (!q.is_object()) q.fail("expected an object");
@@ -189,6 +193,7 @@ Scene parse_scene(const nlohmann::json& doc, const std::string& file) {
   s.duration = require_positive(root, "duration", root.number("duration"));
   s.output_interval = require_positive(root, "output_interval", root.number("output_interval"));
   root.finish();
+  check_scene_bounds(s, file);  // the work it implies, before any is done
   return s;
 }
 

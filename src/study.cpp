@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "input_bounds.hpp"
 #include "json_input.hpp"
 
 namespace gs {
@@ -87,6 +88,7 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   s.default_threads = static_cast<int>(root.integer_or("threads", 0));
   if (s.default_jobs < 0) root.child("jobs").fail("must be >= 0");
   if (s.default_threads < 0) root.child("threads").fail("must be >= 0");
+  const ScopedLimits limits(root);  // max_particles, max_steps: bounds of the cases below
 
   nlohmann::json base = nlohmann::json::object();
   if (root.has("base")) {

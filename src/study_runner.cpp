@@ -469,6 +469,17 @@ int study_run(const StudyOptions& o) {
         continue;
       }
       const std::string log = (dir / c->id / "log.txt").string();
+      // The command line of the case, made before fork (the child only calls what exec needs).
+      std::vector<std::string> args = {
+          o.exe, "study",     "run-case",   s.file,      "--case",
+          c->id, "--results", dir.string(), "--threads", std::to_string(threads)};
+      // The runner's own bounds go to its cases (a study's keys reach them with the study).
+      if (o.max_particles > 0)
+        args.insert(args.end(), {"--max-particles", fmt::format("{}", o.max_particles)});
+      if (o.max_steps > 0) args.insert(args.end(), {"--max-steps", fmt::format("{}", o.max_steps)});
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
       const pid_t runner = ::getpid();
       const pid_t pid = ::fork();
       if (pid == 0) {
@@ -487,11 +498,7 @@ int study_run(const StudyOptions& o) {
           ::dup2(fd, 2);
           ::close(fd);
         }
-        const std::string t = std::to_string(threads);
-        const std::string res = dir.string();
-        ::execl(o.exe.c_str(), o.exe.c_str(), "study", "run-case", s.file.c_str(), "--case",
-                c->id.c_str(), "--results", res.c_str(), "--threads", t.c_str(),
-                static_cast<char*>(nullptr));
+        ::execv(o.exe.c_str(), argv.data());
         std::_Exit(127);
       }
       if (pid < 0) throw std::runtime_error("cannot start a case process");

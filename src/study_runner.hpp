@@ -29,6 +29,9 @@ struct StudyOptions {
   std::string slurm_partition;
   std::string slurm_time = "24:00:00";
   std::string command_line;
+  double max_particles =
+      0;                 ///< --max-particles given to `study run`, passed on to its cases (0: none)
+  double max_steps = 0;  ///< --max-steps, likewise
 };
 
 int study_run(const StudyOptions& o);
