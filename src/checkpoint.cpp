@@ -1,5 +1,7 @@
 #include "checkpoint.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -12,6 +14,10 @@ std::vector<std::string> split(const std::string& s, char sep) {
   std::string item;
   while (std::getline(ss, item, sep)) out.push_back(item);
   return out;
+}
+
+bool all_finite(const std::vector<double>& v) {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
 }
 
 }  // namespace
@@ -96,6 +102,21 @@ Particles load_particles(const H5File& f, const std::string& g) {
   p.fx = f.read_doubles(pp + "fx");
   p.fy = f.read_doubles(pp + "fy");
   p.t = f.read_doubles(pp + "t");
+  // A damaged file must not make a state the engine would index out of bounds: the same count
+  // everywhere, ids a permutation of 0..n-1, finite values, positive radii.
+  const std::size_t n = p.id.size();
+  for (const auto* v : {&p.x, &p.y, &p.vx, &p.vy, &p.w, &p.theta, &p.r, &p.fx, &p.fy, &p.t}) {
+    if (v->size() != n) f.damaged(g + "/particles: datasets of different lengths");
+    if (!all_finite(*v)) f.damaged(g + "/particles: a value that is not a finite number");
+  }
+  std::vector<char> seen(n, 0);
+  for (const std::int64_t id : p.id) {
+    if (id < 0 || static_cast<std::uint64_t>(id) >= n || seen[static_cast<std::size_t>(id)])
+      f.damaged(g + "/particles/id: not a permutation of 0..n-1");
+    seen[static_cast<std::size_t>(id)] = 1;
+  }
+  for (const double r : p.r)
+    if (!(r > 0.0)) f.damaged(g + "/particles/r: a radius that is not > 0");
   p.inv_m.assign(p.x.size(), 0.0);
   p.inv_i.assign(p.x.size(), 0.0);
   return p;
@@ -107,8 +128,9 @@ std::vector<Wall> load_walls(const H5File& f, const std::string& g) {
   const std::vector<std::int64_t> contacts = f.read_int64(g + "/walls/contacts");
   const std::vector<std::string> names = split(f.attr_string(g + "/walls", "names"), ',');
   std::vector<Wall> walls(contacts.size());
-  if (geo.size() != 6 * walls.size() || names.size() != walls.size())
-    throw std::runtime_error(f.path() + ": inconsistent wall records");
+  if (geo.size() != 6 * walls.size() || force.size() != 3 * walls.size() ||
+      names.size() != walls.size() || !all_finite(geo) || !all_finite(force))
+    f.damaged(g + "/walls: inconsistent wall records");
   for (std::size_t k = 0; k < walls.size(); ++k) {
     Wall& w = walls[k];
     w.name = names[k];
@@ -136,7 +158,33 @@ void restore_simulation(const H5File& f, const std::string& g, Simulation& sim) 
   wc.moment = f.read_doubles(g + "/wall_contacts/moment");
   wc.fn = f.read_doubles(g + "/wall_contacts/fn");
   const std::vector<double> e = f.read_doubles(g + "/energy");
-  if (e.size() != 6) throw std::runtime_error(f.path() + ": bad energy record");
+  // Contacts name particles and walls by index: all in range, pairs i < j within a band of each
+  // other and grouped by band, as the engine lays them out (see contact_list.hpp).
+  const std::size_t n = sim.particles().size(), nw = sim.walls().size();
+  const std::vector<std::int64_t> cn = f.read_int64(g + "/neighbors/counters");
+  if (cn.size() != 4 || cn[0] < 1) f.damaged(g + "/neighbors/counters: bad neighbour record");
+  const auto band = static_cast<std::uint64_t>(cn[0]);
+  const std::size_t m = c.i.size();
+  if (c.j.size() != m || c.fs.size() != m || c.moment.size() != m || c.fn.size() != m ||
+      !all_finite(c.fs) || !all_finite(c.moment) || !all_finite(c.fn))
+    f.damaged(g + "/pairs: inconsistent contact records");
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::int64_t i = c.i[k], j = c.j[k];
+    if (i < 0 || j <= i || static_cast<std::uint64_t>(j) >= n ||
+        static_cast<std::uint64_t>(j - i) >= band ||
+        (k > 0 &&
+         static_cast<std::uint64_t>(i) / band < static_cast<std::uint64_t>(c.i[k - 1]) / band))
+      f.damaged(g + "/pairs: a contact between particles that do not exist or out of its band");
+  }
+  const std::size_t mw = wc.p.size();
+  if (wc.w.size() != mw || wc.fs.size() != mw || wc.moment.size() != mw || wc.fn.size() != mw ||
+      !all_finite(wc.fs) || !all_finite(wc.moment) || !all_finite(wc.fn))
+    f.damaged(g + "/wall_contacts: inconsistent contact records");
+  for (std::size_t k = 0; k < mw; ++k)
+    if (wc.p[k] < 0 || static_cast<std::size_t>(wc.p[k]) >= n || wc.w[k] < 0 ||
+        static_cast<std::size_t>(wc.w[k]) >= nw)
+      f.damaged(g + "/wall_contacts: a contact with a particle or wall that does not exist");
+  if (e.size() != 6 || !all_finite(e)) f.damaged(g + "/energy: bad energy record");
   auto& a = sim.accumulators();
   a.friction = e[0];
   a.rolling = e[1];
@@ -150,9 +198,9 @@ void restore_simulation(const H5File& f, const std::string& g, Simulation& sim) 
   const std::vector<double> wr = f.read_doubles(g + "/neighbors/wall_ref");
   for (std::size_t k = 0; k + 1 < wr.size(); k += 2) ns.wall_ref.push_back({wr[k], wr[k + 1]});
   const std::vector<double> sc = f.read_doubles(g + "/neighbors/scalars");
-  const std::vector<std::int64_t> cn = f.read_int64(g + "/neighbors/counters");
-  if (sc.size() != 2 || cn.size() != 4)
-    throw std::runtime_error(f.path() + ": bad neighbour record");
+  if (sc.size() != 2 || !all_finite(sc) || ns.x_ref.size() != n || ns.y_ref.size() != n ||
+      !all_finite(ns.x_ref) || !all_finite(ns.y_ref) || wr.size() % 2 != 0 || !all_finite(wr))
+    f.damaged(g + "/neighbors: bad neighbour record");
   ns.max_disp2 = sc[0];
   ns.wall_particle_disp = sc[1];
   ns.band = static_cast<std::size_t>(cn[0]);
@@ -160,7 +208,9 @@ void restore_simulation(const H5File& f, const std::string& g, Simulation& sim) 
   ns.builds = cn[2];
   ns.force_rebuild = cn[3] != 0;
   sim.restore_neighbor_state(ns);
-  sim.set_time_step(f.attr_double(g, "dt"));
+  const double dt = f.attr_double(g, "dt");
+  if (!(dt > 0.0) || !std::isfinite(dt)) f.damaged(g + "@dt: not a time step");
+  sim.set_time_step(dt);
   sim.set_clock(f.attr_double(g, "time"), f.attr_int(g, "step"));
 }
 

@@ -145,17 +145,34 @@ struct CaseStatus {
   bool resumable = false;  ///< a checkpoint exists
 };
 
+/// A case's status.json; a damaged one (not JSON, or not of this program) makes the case
+/// "failed" with a message naming the file: `study status` shows it, and the next `study run`
+/// runs the case again (it resumes from its checkpoint and writes the status anew).
 CaseStatus read_status(const fs::path& case_dir) {
   CaseStatus s;
-  const nlohmann::json j = read_json_or_null(case_dir / "status.json");
-  if (j.is_object()) {
-    s.state = j.value("state", "pending");
-    s.stage = j.value("stage", "");
-    s.detail = j.value("detail", "");
-    s.message = j.value("message", "");
-    s.fraction = j.value("fraction", 0.0);
-    s.updated = j.value("updated", 0.0);
-    s.started = j.value("started", 0.0);
+  const fs::path file = case_dir / "status.json";
+  std::ifstream in(file, std::ios::binary);
+  if (in) {
+    try {
+      const nlohmann::json j = nlohmann::json::parse(in);
+      if (!j.is_object()) throw std::runtime_error("not a JSON object");
+      s.state = j.value("state", "pending");
+      s.stage = j.value("stage", "");
+      s.detail = j.value("detail", "");
+      s.message = j.value("message", "");
+      s.fraction = j.value("fraction", 0.0);
+      s.updated = j.value("updated", 0.0);
+      s.started = j.value("started", 0.0);
+      if (s.state != "pending" && s.state != "running" && s.state != "done" && s.state != "failed")
+        throw std::runtime_error(fmt::format("unknown state \"{}\"", s.state));
+    } catch (const std::exception& e) {  // parse and type errors alike
+      s = CaseStatus{};
+      s.state = "failed";
+      s.message = fmt::format(
+          "{}: damaged status file ({}); the next study run runs the case again (from its "
+          "checkpoint, if any) and writes it anew",
+          file.string(), e.what());
+    }
   }
   s.resumable = fs::exists(case_dir / "checkpoint.h5");
   if (s.state == "running" && !CaseLock::held(case_dir)) s.state = "interrupted";
