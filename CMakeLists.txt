@@ -8,6 +8,8 @@ endif()
 
 option(GRANSHEAR_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GRANSHEAR_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+option(GRANSHEAR_SANITIZE "AddressSanitizer + UndefinedBehaviorSanitizer (preset sanitize)" OFF)
+option(GRANSHEAR_FUZZ "libFuzzer harnesses of the parsers (clang; preset fuzz, scripts/fuzz.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -41,6 +43,19 @@ if(GRANSHEAR_NATIVE)
   target_compile_options(granshear_fp INTERFACE -march=native)
 endif()
 
+# Sanitizers: every target, the program and the tests alike; any report ends the process with a
+# failure (no recovery), so that the test that made it fails.
+if(GRANSHEAR_SANITIZE OR GRANSHEAR_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(GRANSHEAR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "GRANSHEAR_FUZZ needs clang (libFuzzer): use the preset `fuzz`")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage of everything the harnesses reach
+endif()
+
 file(GLOB GRANSHEAR_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 list(REMOVE_ITEM GRANSHEAR_SOURCES ${CMAKE_SOURCE_DIR}/src/main.cpp)
 add_library(granshear_core STATIC ${GRANSHEAR_SOURCES})
@@ -64,3 +79,7 @@ if(GRANSHEAR_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+
+# The fuzz harnesses (tests/fuzz/fuzz_*.cpp): libFuzzer executables in the fuzz build; in every
+# other build, each is linked with a replay driver and its corpus is replayed by the suite.
+add_subdirectory(tests/fuzz)

@@ -9,6 +9,7 @@
 #include "case_config.hpp"
 #include "json_input.hpp"
 #include "scene.hpp"
+#include "study.hpp"
 
 namespace gs {
 namespace {
@@ -155,6 +156,17 @@ void check_scene_bounds(const Scene& s, const std::string& file) {
                                       file, outputs, n));
   check_rows(static_cast<double>(s.walls.size()) * outputs,
              file + ": /output_interval: walls.csv (outputs x walls)");
+}
+
+void check_study_size(const std::vector<StudyDimension>& dims, const std::string& file) {
+  double n = 1.0;
+  for (const auto& d : dims) n *= static_cast<double>(d.values.size());
+  const double limit = input_limits().max_cases;
+  if (!within(n, limit))
+    throw InputError(
+        fmt::format("{}: /matrix: expands to {:.3g} cases, more than the limit of "
+                    "{:.3g} cases of one study",
+                    file, n, limit));
 }
 
 ScopedLimits::ScopedLimits(JsonNode& root) : saved_(input_limits()) {

@@ -10,24 +10,28 @@
 //     consolidation's max_steps, the shear's displacement / (speed dt), a scene's duration / dt,
 //     with dt from the smallest disk as the engine computes its critical step;
 //   - rows of each CSV output (time series, field measurements; a scene's particles.csv has one
-//     row per disk per output) and the bytes that rewritten snapshots add up to.
+//     row per disk per output) and the bytes that rewritten snapshots add up to;
+//   - cases of a study (the product of its dimensions' values), before the matrix is expanded.
 // The limits are process-wide (set once by main from --max-particles / --max-steps, or for the
 // cases of a study by its "max_particles" / "max_steps" keys, which the command line overrides),
 // so that the parsers keep their signatures: each calls one function.
 #include <cstddef>
 #include <string>
+#include <vector>
 
 namespace gs {
 
 class JsonNode;
 struct CaseConfig;
 struct Scene;
+struct StudyDimension;
 
 struct InputLimits {
   double max_particles = 4e6;  ///< disks of a case or a scene [-]
   double max_steps = 1e9;      ///< time steps of one stage [-]
   double max_rows = 1e7;       ///< rows of one CSV output file [-]
   double max_bytes = 1e12;     ///< bytes one output writes over a run (rewrites included) [B]
+  double max_cases = 1e4;      ///< cases of one study (the product of its dimensions) [-]
   bool particles_from_command_line = false;  ///< a study's key does not override these
   bool steps_from_command_line = false;
 };
@@ -49,6 +53,9 @@ void check_bytes(double bytes, const std::string& what);
 void check_case_bounds(const CaseConfig& c, const std::string& file, const std::string& path);
 /// Every bound of a parsed scene (particles, steps, output rows).
 void check_scene_bounds(const Scene& s, const std::string& file);
+
+/// The number of cases a study's matrix expands to, before it is expanded.
+void check_study_size(const std::vector<StudyDimension>& dims, const std::string& file);
 
 /// Time step a case will use: timestep_safety x the engine's critical step of its smallest disk
 /// (Dmin of the gradation) with the box walls present [s].

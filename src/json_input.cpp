@@ -1,6 +1,7 @@
 #include "json_input.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -9,6 +10,17 @@
 namespace gs {
 
 nlohmann::json load_json_file(const std::string& path) {
+  // A regular file of reasonable size (not a device or a pipe that never ends: bounds before
+  // work); the parsed document takes several times the text's size in memory.
+  constexpr std::uintmax_t kMaxBytes = 64u << 20;
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw InputError(fmt::format("{}: not a regular file", path));
+  if (const std::uintmax_t n = std::filesystem::file_size(path, ec); !ec && n > kMaxBytes)
+    throw InputError(
+        fmt::format("{}: {} bytes, more than the limit of {} bytes of a JSON input "
+                    "(give many particles in a CSV file)",
+                    path, n, kMaxBytes));
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot open file", path));
   std::stringstream ss;

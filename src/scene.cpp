@@ -56,6 +56,13 @@ nlohmann::json contact_params_json(const ContactParams& c) {
 }
 
 Particles load_particles_csv(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw InputError(fmt::format("{}: not a regular file", path));
+  // A row of a disk takes well under 256 bytes: a larger file holds too many disks (or lines).
+  if (const auto n = std::filesystem::file_size(path, ec); !ec)
+    check_particles(static_cast<double>(n) / 256.0,
+                    fmt::format("{} ({} bytes, at most 256 per disk)", path, n));
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot open particle file", path));
   std::string line;

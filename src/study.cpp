@@ -164,6 +164,7 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   if (!has_sample_dim && sample_docs.size() != 1)
     matrix.fail("without a \"sample\" dimension the study must define exactly one sample");
   root.finish();
+  check_study_size(s.dimensions, file);  // before the matrix is expanded
 
   // Expansion: the cartesian product, first dimension slowest.
   std::vector<std::size_t> idx(s.dimensions.size(), 0);
