@@ -25,11 +25,17 @@ endforeach()
 
 # Command-line tests (shell scripts driving build/dem), one ctest each. The bound is generous:
 # on a loaded 2-core machine the figures test (a whole quick study) has taken over 300 s.
+# Under the sanitizers the program runs two to three times slower: three times the bound.
+set(GRANSHEAR_CLI_TIMEOUT 900)
+if(GRANSHEAR_SANITIZE)
+  set(GRANSHEAR_CLI_TIMEOUT 2700)
+endif()
 file(GLOB GRANSHEAR_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_*.sh)
 foreach(script ${GRANSHEAR_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:dem> ${CMAKE_SOURCE_DIR})
-  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT 900 FIXTURES_REQUIRED hermetic)
+  set_tests_properties(cli.${name} PROPERTIES LABELS unit TIMEOUT ${GRANSHEAR_CLI_TIMEOUT}
+                                              FIXTURES_REQUIRED hermetic)
 endforeach()
 
 # The Slurm job array against a real single-node Slurm of the script's own (its daemons,
