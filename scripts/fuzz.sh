@@ -9,8 +9,8 @@
 #        default)   scripts/fuzz.sh --merge     (adds the working corpora's new coverage to
 #                                                tests/fuzz/corpus/, minimised, for the suite's
 #                                                replay test)
-# Needs clang-14 and libclang-rt-14-dev (Debian's libfuzzer-14-dev pulls them in); installs them
-# when run as root.
+# Needs the packages of scripts/setup.sh, and clang-14 with libFuzzer (Debian's clang-14,
+# libfuzzer-14-dev, libomp-14-dev), which it installs when run as root and missing.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=$here/build-fuzz
@@ -43,7 +43,6 @@ if ! command -v clang++-14 > /dev/null ||
     exit 1
   fi
 fi
-"$here/scripts/setup.sh" > /dev/null  # the project's other packages
 cmake --preset fuzz -S "$here" > /dev/null
 jobs=$(nproc 2> /dev/null || echo 2)
 cmake --build "$build" -j "$jobs" --target "${names[@]/#/fuzz_}"

@@ -33,6 +33,9 @@ if [[ $sanitize -eq 1 ]]; then
   export ASAN_OPTIONS="halt_on_error=1:abort_on_error=0:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1:check_initialization_order=1"
   export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
   export LSAN_OPTIONS="suppressions=$here/tests/sanitize/lsan.supp:print_suppressions=0"
+  # The sanitized program runs two to three times slower: the command-line tests' time bounds
+  # for one run grow by this factor.
+  export GRANSHEAR_TEST_TIME_SCALE=4
 fi
 cd "$build"
 ctest --output-on-failure -j "$jobs" -LE validation "$@"

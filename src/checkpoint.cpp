@@ -198,8 +198,12 @@ void restore_simulation(const H5File& f, const std::string& g, Simulation& sim) 
   const std::vector<double> wr = f.read_doubles(g + "/neighbors/wall_ref");
   for (std::size_t k = 0; k + 1 < wr.size(); k += 2) ns.wall_ref.push_back({wr[k], wr[k + 1]});
   const std::vector<double> sc = f.read_doubles(g + "/neighbors/scalars");
-  if (sc.size() != 2 || !all_finite(sc) || ns.x_ref.size() != n || ns.y_ref.size() != n ||
-      !all_finite(ns.x_ref) || !all_finite(ns.y_ref) || wr.size() % 2 != 0 || !all_finite(wr))
+  // Reference positions of every particle, or none before the first build (which a forced
+  // rebuild then makes, before anything reads them).
+  const bool refs = (ns.x_ref.size() == n && ns.y_ref.size() == n) ||
+                    (ns.x_ref.empty() && ns.y_ref.empty() && cn[3] != 0);
+  if (sc.size() != 2 || !all_finite(sc) || !refs || !all_finite(ns.x_ref) ||
+      !all_finite(ns.y_ref) || wr.size() % 2 != 0 || !all_finite(wr))
     f.damaged(g + "/neighbors: bad neighbour record");
   ns.max_disp2 = sc[0];
   ns.wall_particle_disp = sc[1];

@@ -18,7 +18,7 @@ library="$src/studies/samples.json"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
-limit=120
+limit=$((120 * ${GRANSHEAR_TEST_TIME_SCALE:-1}))
 
 tree_state() {  # folder: a listing with sizes, mtimes and hashes
   (cd "$1" && find . -printf '%p %y %s %T@\n' | sort &&

@@ -46,8 +46,10 @@ cd "$work"
 
 # Every foreground run is bounded, so that a check the program fails to make cannot make the
 # script exceed its time budget; the waits for background runs are bounded too.
-limit=60
-quick=20
+# GRANSHEAR_TEST_TIME_SCALE (scripts/test.sh --sanitize sets it) stretches them for slower builds.
+scale=${GRANSHEAR_TEST_TIME_SCALE:-1}
+limit=$((60 * scale))
+quick=$((20 * scale))
 now_ms() {
   local t=${EPOCHREALTIME//[!0-9]/}  # microseconds, whatever the locale's decimal mark
   echo $((10#$t / 1000))

@@ -25,7 +25,7 @@ trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 cd "$work"
-limit=120
+limit=$((120 * ${GRANSHEAR_TEST_TIME_SCALE:-1}))
 now_ms() {
   local t=${EPOCHREALTIME//[!0-9]/}
   echo $((10#$t / 1000))
