@@ -592,14 +592,14 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   o.on_status = opt.on_status;
   o.stop_stage = opt.stop_stage;
   o.stop_advances = opt.stop_advances;
-  // Provenance first (a session that stops early still says what ran), with the session count
-  // once the runner knows it.
-  write_file_atomic((dir / "provenance.json").string(),
-                    provenance(threads, opt.command_line).dump(2) + "\n");
+  // Provenance once the runner has read the checkpoint (with the session count): a damaged
+  // checkpoint leaves the folder as it was.
+  o.on_start = [&](const StageRunStats& st) {
+    nlohmann::json prov = provenance(threads, opt.command_line);
+    prov["sessions"] = st.sessions;
+    write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
+  };
   const StageRunStats stats = run_stages(stages, run, o);
-  nlohmann::json prov = provenance(threads, opt.command_line);
-  prov["sessions"] = stats.sessions;
-  write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
   if (!stats.finished) return nullptr;
 
   // --- summary ---------------------------------------------------------------------------------

@@ -122,6 +122,9 @@ struct StageRunOptions {
   bool handle_signals = false;  ///< SIGINT/SIGTERM: checkpoint, then throw Interrupted
   /// Called at every progress update (stage, fraction of the stage, detail text).
   std::function<void(const std::string&, double, const std::string&)> on_status;
+  /// Called once the checkpoint (if any) is read and before any stage runs: nothing is written
+  /// before it (a damaged checkpoint leaves the folder as it was).
+  std::function<void(const struct StageRunStats&)> on_start;
   /// For tests: stop (checkpoint and return false) on entering stage `stop_stage` after
   /// `stop_advances` advances of it (0: at its start).
   int stop_stage = -1;

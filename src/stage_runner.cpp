@@ -152,6 +152,7 @@ class StageRunner {
                                    run_.sim ? run_.sim->step_count() : 0));
     }
     ++stats_.sessions;
+    if (o_.on_start) o_.on_start(stats_);
     for (; k_ < stages_.size(); ++k_) {
       Stage& s = *stages_[k_];
       ran = true;
@@ -245,18 +246,27 @@ class StageRunner {
   bool load_entry(std::size_t k) {
     const fs::path dir = entry_path(k);
     if (!fs::exists(dir / "state.h5")) return false;
-    H5File f((dir / "state.h5").string(), 'r');
-    if (f.attr_string("/", "key") != keys_[k].dump()) return false;  // a hash collision
-    restore_sim(f);
-    stages_[k]->restore(nlohmann::json::parse(f.attr_string("/", "stage_state")));
-    const nlohmann::json streams = nlohmann::json::parse(f.attr_string("/", "streams"));
-    for (const auto& name : streams) {
-      const std::string name_s = name.get<std::string>();
-      const fs::path p = dir / "streams" / name_s;
-      const std::string bytes = read_bytes(p, 0, static_cast<std::int64_t>(fs::file_size(p)));
-      std::FILE* out = run_.stream(name_s, "");
-      if (out && std::fwrite(bytes.data(), 1, bytes.size(), out) != bytes.size())
-        throw std::runtime_error(name_s + ": write failed (disk full?)");
+    try {
+      H5File f((dir / "state.h5").string(), 'r');
+      if (f.attr_string("/", "key") != keys_[k].dump()) return false;  // a hash collision
+      restore_sim(f);
+      stages_[k]->restore(f.attr_json("/", "stage_state"));
+      for (const auto& name : f.attr_json("/", "streams")) {
+        const std::string name_s = name.get<std::string>();
+        const fs::path p = dir / "streams" / name_s;
+        const std::string bytes = read_bytes(p, 0, static_cast<std::int64_t>(fs::file_size(p)));
+        std::FILE* out = run_.stream(name_s, "");
+        if (out && std::fwrite(bytes.data(), 1, bytes.size(), out) != bytes.size())
+          throw std::runtime_error(name_s + ": write failed (disk full?)");
+      }
+    } catch (const InputError& e) {
+      throw InputError(fmt::format(
+          "{} (a damaged entry of the stage cache: remove the folder {} to make it again)",
+          e.what(), dir.string()));
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(fmt::format(
+          "{}: a damaged entry of the stage cache ({}): remove the folder to make it again",
+          dir.string(), e.what()));
     }
     return true;
   }
@@ -360,7 +370,23 @@ class StageRunner {
     if (f.attr_string("/", "config_hash") != o_.config_hash)
       throw InputError(fmt::format(
           "{}: the checkpoint belongs to another configuration of this case; {}", path, again));
-    const nlohmann::json st = nlohmann::json::parse(f.attr_string("/", "runner"));
+    try {
+      restore_runner(f.attr_json("/", "runner"), path, again);
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(fmt::format("{}: a bad runner record ({}); {}", path, e.what(), again));
+    }
+    restore_sim(f);
+    done_saved_ = k_ >= stages_.size();
+    // Streams cut back at once, also those no stage opens again in this session.
+    for (const auto& [name, size] : run_.resume_sizes_) {
+      std::error_code ec;
+      fs::resize_file(run_.dir() / name, static_cast<std::uintmax_t>(size), ec);
+      if (ec)
+        throw std::runtime_error((run_.dir() / name).string() + ": cannot resume: " + ec.message());
+    }
+  }
+
+  void restore_runner(const nlohmann::json& st, const std::string& path, const std::string& again) {
     k_ = st.at("stage").get<std::size_t>();
     advances_ = st.at("advances").get<std::int64_t>();
     run_.records = st.at("records");
@@ -374,15 +400,6 @@ class StageRunner {
     wall_seconds_ = st.at("wall_seconds").get<double>();
     particle_steps_ = st.at("particle_steps").get<double>();
     stats_.from_cache = st.at("from_cache").get<std::vector<std::string>>();
-    restore_sim(f);
-    done_saved_ = k_ >= stages_.size();
-    // Streams cut back at once, also those no stage opens again in this session.
-    for (const auto& [name, size] : run_.resume_sizes_) {
-      std::error_code ec;
-      fs::resize_file(run_.dir() / name, static_cast<std::uintmax_t>(size), ec);
-      if (ec)
-        throw std::runtime_error((run_.dir() / name).string() + ": cannot resume: " + ec.message());
-    }
   }
 
   StageList& stages_;

@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "input_bounds.hpp"
 #include "json_input.hpp"
 
 namespace gs {
@@ -101,6 +102,7 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
     if (v.get<double>() > kMaxReplicates) r.fail(fmt::format("must be <= {}", kMaxReplicates));
     s.replicates = static_cast<int>(v.get<double>());
   }
+  const ScopedLimits limits(root);  // max_particles, max_steps: bounds of the cases below
 
   nlohmann::json base = nlohmann::json::object();
   if (root.has("base")) {
@@ -191,6 +193,7 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
       }
   }
   root.finish();
+  check_study_size(s.dimensions, s.replicates, file);  // before the matrix is expanded
 
   // Expansion: the cartesian product, first dimension slowest.
   std::vector<std::size_t> idx(s.dimensions.size(), 0);

@@ -4,6 +4,7 @@
 #include <omp.h>
 #include <signal.h>
 #include <sys/file.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -157,17 +158,35 @@ struct CaseStatus {
   bool resumable = false;  ///< a checkpoint exists
 };
 
+/// A case's status.json; a damaged one (not JSON, or not of this program) makes the case
+/// "failed" with a message naming the file: `study status` shows it, and the next `study run`
+/// runs the case again (it resumes from its checkpoint and writes the status anew).
 CaseStatus read_status(const fs::path& case_dir) {
   CaseStatus s;
-  const nlohmann::json j = read_json_or_null(case_dir / "status.json");
-  if (j.is_object()) {
-    s.state = j.value("state", "pending");
-    s.stage = j.value("stage", "");
-    s.detail = j.value("detail", "");
-    s.message = j.value("message", "");
-    s.fraction = j.value("fraction", 0.0);
-    s.updated = j.value("updated", 0.0);
-    s.started = j.value("started", 0.0);
+  const fs::path file = case_dir / "status.json";
+  std::ifstream in(file, std::ios::binary);
+  if (in) {
+    try {
+      const nlohmann::json j = nlohmann::json::parse(in);
+      if (!j.is_object()) throw std::runtime_error("not a JSON object");
+      s.state = j.value("state", "pending");
+      s.stage = j.value("stage", "");
+      s.detail = j.value("detail", "");
+      s.message = j.value("message", "");
+      s.fraction = j.value("fraction", 0.0);
+      s.updated = j.value("updated", 0.0);
+      s.started = j.value("started", 0.0);
+      if (s.state != "pending" && s.state != "running" && s.state != "done" &&
+          s.state != "failed" && s.state != "interrupted")
+        throw std::runtime_error(fmt::format("unknown state \"{}\"", s.state));
+    } catch (const std::exception& e) {  // parse and type errors alike
+      s = CaseStatus{};
+      s.state = "failed";
+      s.message = fmt::format(
+          "{}: damaged status file ({}); the next study run runs the case again (from its "
+          "checkpoint, if any) and writes it anew",
+          file.string(), e.what());
+    }
   }
   s.resumable = fs::exists(case_dir / "checkpoint.h5");
   if (s.state == "running" && !CaseLock::held(case_dir)) s.state = "interrupted";
@@ -667,19 +686,36 @@ int study_run(const StudyOptions& o) {
         continue;
       }
       const std::string log = (dir / c->id / "log.txt").string();
+      // The command line of the case, made before fork (the child only calls what exec needs).
+      std::vector<std::string> args = {
+          o.exe, "study",     "run-case",   s.file,      "--case",
+          c->id, "--results", dir.string(), "--threads", std::to_string(threads)};
+      // The runner's own bounds go to its cases (a study's keys reach them with the study).
+      if (o.max_particles > 0)
+        args.insert(args.end(), {"--max-particles", fmt::format("{}", o.max_particles)});
+      if (o.max_steps > 0) args.insert(args.end(), {"--max-steps", fmt::format("{}", o.max_steps)});
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      const pid_t runner = ::getpid();
       const pid_t pid = ::fork();
       if (pid == 0) {
+        // The case dies with the runner, however the runner ends (SIGKILL included): the kernel
+        // sends it SIGTERM then (as the runner does on SIGINT/SIGTERM), and the case's lock goes
+        // with it. The setting survives exec. If the runner died before it was made, the parent
+        // is already another process: stop here. The runner's handlers are dropped first, so
+        // that a signal before exec ends this process too.
+        std::signal(SIGINT, SIG_DFL);
+        std::signal(SIGTERM, SIG_DFL);
+        ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (::getppid() != runner) std::_Exit(143);
         const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
         if (fd >= 0) {
           ::dup2(fd, 1);
           ::dup2(fd, 2);
           ::close(fd);
         }
-        const std::string t = std::to_string(threads);
-        const std::string res = dir.string();
-        ::execl(o.exe.c_str(), o.exe.c_str(), "study", "run-case", s.file.c_str(), "--case",
-                c->id.c_str(), "--results", res.c_str(), "--threads", t.c_str(),
-                static_cast<char*>(nullptr));
+        ::execv(o.exe.c_str(), argv.data());
         std::_Exit(127);
       }
       if (pid < 0) throw std::runtime_error("cannot start a case process");
