@@ -66,7 +66,7 @@ base='"base": {
     "normal_stress": 150000,
     "shear": {"speed": 0.05, "displacement": 0.0006},
     "preparation": {"steps_per_increment": 3000, "max_equilibrium_steps": 20000},
-    "consolidation": {"min_steps": 4000, "max_steps": 100000},
+    "consolidation": {"min_steps": 20000, "max_steps": 100000},
     "output": {"interval": 1e-5, "circle_rows": 2, "circle_cols": 4, "map_nx": 40, "map_ny": 20,
                "shear_band_half_width": 0.0006}
   }'
@@ -215,27 +215,35 @@ kill_session() {
   fi
   [[ $w -eq 0 && $where == "$expect"* ]]
 }
-# Triggers: just after the start, for a kill in preparation; a fraction of the way into
-# consolidation, as timed in R1 (late enough for the engine to have reordered its particles since
-# the stage began, which a resumed run must not notice). The machine's speed varies, so a kill that
-# misses consolidation starts R2 again, earlier.
+# Triggers: just after the start, for a kill in preparation; in consolidation, once a checkpoint
+# written after the stage's first one exists (a wall-clock checkpoint in the middle of the stage,
+# late enough for the engine to have reordered its particles since the stage began, which a
+# resumed run must not notice). A checkpoint replaces the previous one by a rename, so a new
+# checkpoint is a new inode. The machine's speed varies, so a kill that misses consolidation starts
+# R2 again.
 after_start() { sleep 0.03; }
-into_consolidation() { has_file "$r2/consolidation.csv" && sleep "$cons_delay"; }
+first_inode=''
+into_consolidation() {
+  # consolidation.csv is opened at the stage's first row, after its first checkpoint.
+  has_file "$r2/consolidation.csv" || return 1
+  local inode
+  inode=$(stat -c %i "$r2/checkpoint.h5" 2> /dev/null) || return 1
+  [[ -n $first_inode ]] || first_inode=$inode
+  [[ $inode != "$first_inode" ]]
+}
 t0=$(now_ms)
-for percent in 50 35 20; do
+for attempt in 1 2 3; do
   rm -rf R2
-  kills=0
-  ms=$((cons_ms * percent / 100))
-  cons_delay=$(printf '%d.%03d' $((ms / 1000)) $((ms % 1000)))
+  kills=0 first_inode=''
   if kill_session 1 1 preparation after_start; then
     pass "kill 1 landed in preparation"
   else
     fail "kill 1 landed elsewhere than in preparation"
   fi
   if kill_session 2 1 consolidation into_consolidation; then
-    pass "kill 2 landed in consolidation ($percent % of R1's consolidation time after it began)"
+    pass "kill 2 landed in consolidation, after a checkpoint in its middle (attempt $attempt)"
     break
-  elif [[ $percent -eq 20 ]]; then
+  elif [[ $attempt -eq 3 ]]; then
     fail "kill 2 landed elsewhere than in consolidation, three times"
   else
     echo "kill 2 missed consolidation: R2 again from scratch"
