@@ -2,6 +2,7 @@
 // A std::vector allocator with a fixed alignment, for arrays read and written with aligned
 // vector instructions.
 #include <cstddef>
+#include <cstdint>
 #include <new>
 #include <vector>
 
@@ -29,5 +30,7 @@ struct AlignedAllocator {
 
 /// Doubles on 64-byte (cache line) boundaries.
 using AlignedDoubles = std::vector<double, AlignedAllocator<double, 64>>;
+/// 64-bit integers on 64-byte (cache line) boundaries.
+using AlignedInt64 = std::vector<std::int64_t, AlignedAllocator<std::int64_t, 64>>;
 
 }  // namespace gs

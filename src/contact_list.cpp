@@ -164,9 +164,10 @@ void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_
     std::int32_t a = old_to_new[i[k]], b = old_to_new[j[k]];
     if (a > b) {
       // Swapping the roles of i and j flips n and t: F_s (force on j along t) is unchanged, the
-      // rolling moment (+M on i) changes sign.
+      // rolling moment (+M on i) changes sign. 0 - M, not -M: a zero moment stays +0.0, so that
+      // the stored bits do not depend on which reorders swapped the pair.
       std::swap(a, b);
-      moment[k] = -moment[k];
+      moment[k] = 0.0 - moment[k];
     }
     i[k] = a;
     j[k] = b;

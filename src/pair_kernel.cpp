@@ -26,6 +26,21 @@ double sum_lanes(const std::array<double, kLanes>& p) {
 
 }  // namespace
 
+FixedPoint FixedPoint::for_contacts(double kn_max, double r_max) {
+  FixedPoint f;
+  const double f_max = kn_max * 2.0 * r_max;
+  if (!(f_max > 0.0) || !std::isfinite(f_max)) return f;
+  // 2^e > f_max: q = 2^(e - 55) puts f_max below 2^55 q; torques |R F_s| + |M| < 2 r_max f_max
+  // for mu, mu_r <= 1, so the same for r_max f_max.
+  const int e_force = std::ilogb(f_max) + 1;
+  const int e_torque = std::ilogb(f_max * r_max) + 1;
+  f.q_force = std::ldexp(1.0, e_force - kBits);
+  f.q_torque = std::ldexp(1.0, e_torque - kBits);
+  f.inv_force = std::ldexp(1.0, kBits - e_force);
+  f.inv_torque = std::ldexp(1.0, kBits - e_torque);
+  return f;
+}
+
 void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
                            const double* vx, const double* vy, const double* w, std::int64_t lo,
                            std::int64_t hi) {
@@ -103,14 +118,17 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
     d.fs[k] = h.shear_force;
     d.moment[k] = h.moment;
     d.fn[k] = res.normal_force;
-    double* __restrict ai = d.acc + 4 * static_cast<std::size_t>(i);
-    double* __restrict aj = d.acc + 4 * static_cast<std::size_t>(j);
-    ai[0] -= res.force_on_j.x;
-    ai[1] -= res.force_on_j.y;
-    ai[2] += res.torque_i;
-    aj[0] += res.force_on_j.x;
-    aj[1] += res.force_on_j.y;
-    aj[2] += res.torque_j;
+    const std::int64_t fx = to_fixed(res.force_on_j.x, d.fixed.inv_force);
+    const std::int64_t fy = to_fixed(res.force_on_j.y, d.fixed.inv_force);
+    const std::int32_t jw = j >= d.j_split ? j + d.j_shift : j;
+    std::int64_t* __restrict ai = d.acc + 4 * static_cast<std::size_t>(i);
+    std::int64_t* __restrict aj = d.acc + 4 * static_cast<std::size_t>(jw);
+    ai[0] -= fx;
+    ai[1] -= fy;
+    ai[2] += to_fixed(res.torque_i, d.fixed.inv_torque);
+    aj[0] += fx;
+    aj[1] += fy;
+    aj[2] += to_fixed(res.torque_j, d.fixed.inv_torque);
     e_slip[lane] += res.slip_energy;
     e_roll[lane] += res.rolling_energy;
     if (c.dashpots) {
@@ -165,13 +183,17 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
   const __m512d mu = _mm512_set1_pd(c.mu), mur = _mm512_set1_pd(c.mur);
   const __m512d hik = _mm512_set1_pd(c.half_inv_ks);
   const __m512d dt = _mm512_set1_pd(d.dt);
+  const __m512d inv_f = _mm512_set1_pd(d.fixed.inv_force);
+  const __m512d inv_t = _mm512_set1_pd(d.fixed.inv_torque);
+  const __m512i izero = _mm512_setzero_si512();
+  const __m256i split = _mm256_set1_epi32(d.j_split), shift = _mm256_set1_epi32(d.j_shift);
   __m512d e_slip = zero, e_roll = zero;
-  alignas(32) std::int32_t bi[kLanes], bj[kLanes];
+  alignas(32) std::int32_t bi[kLanes], bj[kLanes], bjw[kLanes];
 
   for (std::int32_t k = lo; k < hi; k += kLanes) {
     const int nv = std::min<std::int32_t>(kLanes, hi - k);
     const __mmask8 valid = static_cast<__mmask8>(nv == kLanes ? 0xFF : (1u << nv) - 1u);
-    // Lanes past the end take the first lane's particle i: they read it and add +0.0 to it, a
+    // Lanes past the end take the first lane's particle i: they read it and add 0 to it, a
     // particle this range writes anyway (a particle of another range would be a data race).
     const __m256i first = _mm256_set1_epi32(d.ci[k]);
     const __m256i vi = _mm256_mask_loadu_epi32(first, valid, d.ci + k);
@@ -258,41 +280,50 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
     e_slip = _mm512_mask_add_pd(e_slip, valid, e_slip, slip);
     e_roll = _mm512_mask_add_pd(e_roll, valid, e_roll, roll);
     if (!touch) continue;
-    // Scatter in contact order, as the scalar loop does: lane l adds (-F, -F, T_i) to particle
-    // i's accumulator and (F, F, T_j) to particle j's, each with one 4-wide add (a - b and
-    // a + (-b) round alike). Lanes not touching or past the end add +0.0, which leaves every sum
-    // unchanged: the accumulators start at +0.0 and can never become -0.0.
-    const __m512d nfx = _mm512_xor_pd(fx, sign), nfy = _mm512_xor_pd(fy, sign);
+    // Fixed point (see FixedPoint): each component rounded to an integer once, as the scalar loop
+    // does; lanes not touching or past the end hold +0.0, i.e. 0, and add nothing. Lane l adds
+    // (-F_x, -F_y, T_i, 0) to particle i's accumulator and (F_x, F_y, T_j, 0) to particle j's,
+    // each with one 4-wide integer add.
+    const __m512i ifx = _mm512_cvtpd_epi64(_mm512_mul_pd(fx, inv_f));
+    const __m512i ify = _mm512_cvtpd_epi64(_mm512_mul_pd(fy, inv_f));
+    const __m512i iti = _mm512_cvtpd_epi64(_mm512_mul_pd(ti, inv_t));
+    const __m512i itj = _mm512_cvtpd_epi64(_mm512_mul_pd(tj, inv_t));
+    const __m512i nfx = _mm512_sub_epi64(izero, ifx), nfy = _mm512_sub_epi64(izero, ify);
+    // Particles j at or above j_split are written at j + j_shift (a run boundary).
+    const __m256i vjw = _mm256_mask_add_epi32(vj, _mm256_cmpge_epi32_mask(vj, split), vj, shift);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(bjw), vjw);
     // Rows (A_l, B_l, C_l, 0) for two lanes per register: lanes 0 and 2 from the even-lane
     // unpacks, lanes 4 and 6 from the same with the upper index set, 1/3/5/7 from the odd ones.
     const __m512i lo_idx = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
     const __m512i hi_idx = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
-    const __m512d abi_e = _mm512_unpacklo_pd(nfx, nfy), abi_o = _mm512_unpackhi_pd(nfx, nfy);
-    const __m512d abj_e = _mm512_unpacklo_pd(fx, fy), abj_o = _mm512_unpackhi_pd(fx, fy);
-    const __m512d ci_e = _mm512_unpacklo_pd(ti, zero), ci_o = _mm512_unpackhi_pd(ti, zero);
-    const __m512d cj_e = _mm512_unpacklo_pd(tj, zero), cj_o = _mm512_unpackhi_pd(tj, zero);
-    __m512d rows_i[4], rows_j[4];  // rows_x[q] holds lanes (0,2), (1,3), (4,6), (5,7)
-    rows_i[0] = _mm512_permutex2var_pd(abi_e, lo_idx, ci_e);
-    rows_i[1] = _mm512_permutex2var_pd(abi_o, lo_idx, ci_o);
-    rows_i[2] = _mm512_permutex2var_pd(abi_e, hi_idx, ci_e);
-    rows_i[3] = _mm512_permutex2var_pd(abi_o, hi_idx, ci_o);
-    rows_j[0] = _mm512_permutex2var_pd(abj_e, lo_idx, cj_e);
-    rows_j[1] = _mm512_permutex2var_pd(abj_o, lo_idx, cj_o);
-    rows_j[2] = _mm512_permutex2var_pd(abj_e, hi_idx, cj_e);
-    rows_j[3] = _mm512_permutex2var_pd(abj_o, hi_idx, cj_o);
-    double* __restrict acc = d.acc;
+    const __m512i abi_e = _mm512_unpacklo_epi64(nfx, nfy), abi_o = _mm512_unpackhi_epi64(nfx, nfy);
+    const __m512i abj_e = _mm512_unpacklo_epi64(ifx, ify), abj_o = _mm512_unpackhi_epi64(ifx, ify);
+    const __m512i ci_e = _mm512_unpacklo_epi64(iti, izero),
+                  ci_o = _mm512_unpackhi_epi64(iti, izero);
+    const __m512i cj_e = _mm512_unpacklo_epi64(itj, izero),
+                  cj_o = _mm512_unpackhi_epi64(itj, izero);
+    __m512i rows_i[4], rows_j[4];  // rows_x[q] holds lanes (0,2), (1,3), (4,6), (5,7)
+    rows_i[0] = _mm512_permutex2var_epi64(abi_e, lo_idx, ci_e);
+    rows_i[1] = _mm512_permutex2var_epi64(abi_o, lo_idx, ci_o);
+    rows_i[2] = _mm512_permutex2var_epi64(abi_e, hi_idx, ci_e);
+    rows_i[3] = _mm512_permutex2var_epi64(abi_o, hi_idx, ci_o);
+    rows_j[0] = _mm512_permutex2var_epi64(abj_e, lo_idx, cj_e);
+    rows_j[1] = _mm512_permutex2var_epi64(abj_o, lo_idx, cj_o);
+    rows_j[2] = _mm512_permutex2var_epi64(abj_e, hi_idx, cj_e);
+    rows_j[3] = _mm512_permutex2var_epi64(abj_o, hi_idx, cj_o);
+    std::int64_t* __restrict acc = d.acc;
     for (int l = 0; l < kLanes; ++l) {
       // lane l sits in register (l >> 2) * 2 + (l & 1), half (l >> 1) & 1
       const int q = ((l >> 2) << 1) | (l & 1);
       const bool upper = ((l >> 1) & 1) != 0;
-      const __m256d vi_row =
-          upper ? _mm512_extractf64x4_pd(rows_i[q], 1) : _mm512_castpd512_pd256(rows_i[q]);
-      const __m256d vj_row =
-          upper ? _mm512_extractf64x4_pd(rows_j[q], 1) : _mm512_castpd512_pd256(rows_j[q]);
-      double* pi = acc + 4 * static_cast<std::size_t>(bi[l]);
-      _mm256_store_pd(pi, _mm256_add_pd(_mm256_load_pd(pi), vi_row));
-      double* pj = acc + 4 * static_cast<std::size_t>(bj[l]);
-      _mm256_store_pd(pj, _mm256_add_pd(_mm256_load_pd(pj), vj_row));
+      const __m256i vi_row =
+          upper ? _mm512_extracti64x4_epi64(rows_i[q], 1) : _mm512_castsi512_si256(rows_i[q]);
+      const __m256i vj_row =
+          upper ? _mm512_extracti64x4_epi64(rows_j[q], 1) : _mm512_castsi512_si256(rows_j[q]);
+      auto* pi = reinterpret_cast<__m256i*>(acc + 4 * static_cast<std::size_t>(bi[l]));
+      _mm256_store_si256(pi, _mm256_add_epi64(_mm256_load_si256(pi), vi_row));
+      auto* pj = reinterpret_cast<__m256i*>(acc + 4 * static_cast<std::size_t>(bjw[l]));
+      _mm256_store_si256(pj, _mm256_add_epi64(_mm256_load_si256(pj), vj_row));
     }
   }
   alignas(64) std::array<double, kLanes> ps{}, pr{};

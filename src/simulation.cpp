@@ -64,6 +64,12 @@ void Simulation::set_contact_model(const ContactModel& m) {
   params_.contact = m;
   bb_ = ContactConstants::from(m.ball_ball);
   bw_ = ContactConstants::from(m.ball_wall);
+  update_fixed_point();
+}
+
+void Simulation::update_fixed_point() {
+  const double rmax = p_.size() ? *std::max_element(p_.r.begin(), p_.r.end()) : 0.0;
+  fixed_ = FixedPoint::for_contacts(std::max(bb_.kn, bw_.kn), rmax);
 }
 
 void Simulation::update_masses() {
@@ -78,6 +84,7 @@ void Simulation::update_masses() {
   skin_ = params_.skin_fraction * rmin;
   // Wall candidates are few (the boundary layer), so their skin can be wide: rare rebuilds.
   wall_skin_ = std::max(skin_, rmax);
+  update_fixed_point();
 }
 
 void Simulation::particles_changed() {
@@ -204,77 +211,68 @@ PairKernelData Simulation::kernel_data() {
   d.inv_m = p_.inv_m.data();
   d.c = bb_;
   d.dt = dt_;
+  d.acc = fsum_.data();
+  d.fixed = fixed_;
+  d.dash_fx = dash_fx_.data();
+  d.dash_fy = dash_fy_.data();
+  d.dash_t = dash_t_.data();
   return d;
 }
 
 void Simulation::pair_band(const PairKernelData& base, std::size_t band,
-                           std::array<double, 3>& energy) {
+                           std::array<double, 3>& energy, std::int32_t j_split,
+                           std::int32_t j_shift) {
   const std::size_t n = p_.size();
   const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
-  // Bands of one parity write disjoint particle ranges: even bands into one set of
-  // accumulators, odd bands into the other, added at the end of the phase.
-  const bool odd = (band & 1) != 0;
   PairKernelData d = base;
-  d.acc = odd ? acc_odd_.data() : acc_even_.data();
-  d.dash_fx = odd ? odd_dash_fx_.data() : dash_fx_.data();
-  d.dash_fy = odd ? odd_dash_fy_.data() : dash_fy_.data();
-  d.dash_t = odd ? odd_dash_t_.data() : dash_t_.data();
+  d.j_split = j_split;
+  d.j_shift = j_shift;
   const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], pairs_.i_start[p_hi]);
   energy = {e.slip, e.rolling, 0.0};
 }
 
+void Simulation::clear_acc(std::size_t lo, std::size_t hi) {
+  std::fill(fsum_.begin() + static_cast<std::ptrdiff_t>(4 * lo),
+            fsum_.begin() + static_cast<std::ptrdiff_t>(4 * hi), std::int64_t{0});
+}
+
 void Simulation::compute_pair_forces() {
   // Band b holds the contacts whose particle i lies in [b B, (b + 1) B); their particle j lies
-  // below (b + 2) B. Two bands of the same parity therefore never write the same particle, and
-  // every particle receives contributions from at most one even and one odd band. Each set of
-  // bands accumulates into its own arrays, so all bands run at once, each particle's sums are
-  // taken in contact order within one band, and the two are added at the end (a + b == b + a):
-  // the same bits for any thread count. Threads take contiguous runs of bands, and the same
-  // particles in the integration, which adds the two sets (cache locality).
+  // below (b + 2) B. Two bands of the same parity therefore never write the same particle: the
+  // even bands run at once, then the odd ones. The sums are exact (fixed point), so this gives
+  // the fused pass's bits.
   const std::size_t n = p_.size();
   dashpots_ = bb_.dashpots || bw_.dashpots;
-  for (auto* v : {&acc_even_, &acc_odd_})
-    if (v->size() != 4 * n) v->assign(4 * n, 0.0);
+  if (fsum_.size() < 4 * n) fsum_.assign(4 * n, 0);
   if (dashpots_) {
-    for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
+    for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_})
       if (v->size() != n) v->assign(n, 0.0);
   }
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
   const std::int64_t nb = num_blocks(n);
   const bool dash = dashpots_;
-  PairKernelData base = kernel_data();  // pair_band picks the accumulators
   if (records_stale_) pack_records();
+  PairKernelData base = kernel_data();
   base.rec = rec_.data();
 #pragma omp parallel if (nbands > 1)
   {
-    // The accumulators are zero here: they start so and the integration clears them.
-    if (dash) {
 #pragma omp for schedule(static)
-      for (std::int64_t b = 0; b < nb; ++b) {
-        const std::size_t lo = static_cast<std::size_t>(b * kBlock);
-        const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
-        for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
-          std::fill(v->begin() + lo, v->begin() + hi, 0.0);
-      }
+    for (std::int64_t b = 0; b < nb; ++b) {
+      const std::size_t lo = static_cast<std::size_t>(b * kBlock);
+      const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
+      clear_acc(lo, hi);
+      if (dash)
+        for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_})
+          std::fill(v->begin() + static_cast<std::ptrdiff_t>(lo),
+                    v->begin() + static_cast<std::ptrdiff_t>(hi), 0.0);
     }
+    for (std::int64_t parity = 0; parity < 2; ++parity) {
 #pragma omp for schedule(static)
-    for (std::int64_t b = 0; b < nbands; ++b)
-      pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
-    if (dash) {
-#pragma omp for schedule(static)
-      for (std::int64_t b = 0; b < nb; ++b) {
-        const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-        for (std::int64_t q = lo; q < hi; ++q) {
-          dash_fx_[q] += odd_dash_fx_[q];
-          dash_fy_[q] += odd_dash_fy_[q];
-          dash_t_[q] += odd_dash_t_[q];
-        }
-      }
+      for (std::int64_t b = parity; b < nbands; b += 2)
+        pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
     }
   }
-  // The two sets of accumulators are added (and cleared) by the integration, which reads them
-  // anyway; the wall contacts add into the even set before that.
   for (const auto& e : block_scratch_) {
     acc_.friction += e[0];
     acc_.rolling += e[1];
@@ -299,7 +297,7 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
       e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
       e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
       wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
-      wall_f_[k] = {0.0, 0.0};
+      wall_f_[2 * k] = wall_f_[2 * k + 1] = 0;
       wall_touch_[k] = 0;
       continue;
     }
@@ -312,10 +310,12 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
     wcon_.fs[k] = h.shear_force;
     wcon_.moment[k] = h.moment;
     wcon_.fn[k] = res.normal_force;
-    double* __restrict aq = acc_even_.data() + 4 * static_cast<std::size_t>(q);
-    aq[0] += res.force_on_j.x;
-    aq[1] += res.force_on_j.y;
-    aq[2] += res.torque_j;
+    const std::int64_t fx = to_fixed(res.force_on_j.x, fixed_.inv_force);
+    const std::int64_t fy = to_fixed(res.force_on_j.y, fixed_.inv_force);
+    std::int64_t* __restrict aq = fsum_.data() + 4 * static_cast<std::size_t>(q);
+    aq[0] += fx;
+    aq[1] += fy;
+    aq[2] += to_fixed(res.torque_j, fixed_.inv_torque);
     e_slip += res.slip_energy;
     e_roll += res.rolling_energy;
     if (dash) {
@@ -325,7 +325,8 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
       // The wall side of the dashpot moves with the wall.
       e_dash += dot(res.dashpot_on_j, wl.velocity) * dt;
     }
-    wall_f_[k] = res.force_on_j;
+    wall_f_[2 * k] = fx;
+    wall_f_[2 * k + 1] = fy;
     wall_touch_[k] = res.normal_force > 0.0 ? 1 : 0;
   }
   s.wall_slip += e_slip;
@@ -334,39 +335,27 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
 }
 
 void Simulation::sum_wall_resultants() {
-  // Per block of particles, contacts in order from zero, then the blocks in order (a block
-  // without contacts adds zero, which changes no sum): the same bits for any thread count and
-  // for both ways of stepping.
+  // Exact sums of the contacts' fixed-point forces (the particles received the same integers):
+  // the same bits in any order of the contacts.
   const std::size_t nw = walls_.size();
-  std::vector<WallPartial> part(nw);
+  std::vector<std::array<std::int64_t, 2>> sum(nw, {0, 0});
   for (auto& wl : walls_) {
-    wl.force = {0.0, 0.0};
     wl.contacts = 0;
     wl.stiffness = 0.0;
   }
-  const auto flush = [&] {
-    for (std::size_t w = 0; w < nw; ++w) {
-      walls_[w].force = walls_[w].force + part[w].force;
-      walls_[w].contacts += part[w].contacts;
-      walls_[w].stiffness += part[w].stiffness;
-      part[w] = WallPartial{};
-    }
-  };
-  std::int64_t block = -1;
   for (std::size_t k = 0; k < wcon_.size(); ++k) {
-    const std::int64_t bk = wcon_.p[k] / kBlock;
-    if (bk != block) {
-      if (block >= 0) flush();
-      block = bk;
-    }
-    WallPartial& wp = part[wcon_.w[k]];
-    wp.force = wp.force - wall_f_[k];
+    const std::int32_t w = wcon_.w[k];
+    sum[w][0] += wall_f_[2 * k];
+    sum[w][1] += wall_f_[2 * k + 1];
     if (wall_touch_[k]) {
-      ++wp.contacts;
-      wp.stiffness += bw_.kn;
+      ++walls_[w].contacts;
+      walls_[w].stiffness += bw_.kn;  // equal terms: the same sum in any order
     }
   }
-  if (block >= 0) flush();
+  // The force of the particles on the wall: minus the walls' forces on them.
+  for (std::size_t w = 0; w < nw; ++w)
+    walls_[w].force = {-static_cast<double>(sum[w][0]) * fixed_.q_force,
+                       -static_cast<double>(sum[w][1]) * fixed_.q_force};
 }
 
 void Simulation::compute_wall_forces() {
@@ -375,7 +364,7 @@ void Simulation::compute_wall_forces() {
   // per block and the blocks added in order: the same bits for any thread count.
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
-  wall_f_.resize(wcon_.size());
+  wall_f_.resize(2 * wcon_.size());
   wall_touch_.resize(wcon_.size());
   std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1 && wcon_.size() > 0)
@@ -435,8 +424,8 @@ void Simulation::integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s) 
   double* __restrict fx = p_.fx.data();
   double* __restrict fy = p_.fy.data();
   double* __restrict tq = p_.t.data();
-  double* __restrict ae = acc_even_.data();
-  double* __restrict ao = acc_odd_.data();
+  const std::int64_t* __restrict acc = fsum_.data();
+  const double q_force = fixed_.q_force, q_torque = fixed_.q_torque;
   double* __restrict rc = rec_.data();
   const double* __restrict r = p_.r.data();
   const double* __restrict inv_m = p_.inv_m.data();
@@ -454,12 +443,10 @@ void Simulation::integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s) 
     // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
     const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
     const double gx = mg * g.x, gy = mg * g.y;
-    // Contact forces: the even set (pair and wall contacts) plus the odd set, both cleared
-    // for the next step.
-    const double fxq = (ae[4 * q] + ao[4 * q]) + gx;
-    const double fyq = (ae[4 * q + 1] + ao[4 * q + 1]) + gy;
-    const double tqq = ae[4 * q + 2] + ao[4 * q + 2];
-    for (int c = 0; c < 4; ++c) ae[4 * q + c] = ao[4 * q + c] = 0.0;
+    // Contact forces: the exact fixed-point sums of the pair and wall contacts.
+    const double fxq = static_cast<double>(acc[4 * q]) * q_force + gx;
+    const double fyq = static_cast<double>(acc[4 * q + 1]) * q_force + gy;
+    const double tqq = static_cast<double>(acc[4 * q + 2]) * q_torque;
     fx[q] = fxq;
     fy[q] = fyq;
     tq[q] = tqq;
@@ -591,20 +578,21 @@ void Simulation::balance_bands(int threads) {
 int Simulation::prepare_pass(int max_threads) {
   const std::size_t n = p_.size();
   dashpots_ = false;
-  for (auto* v : {&acc_even_, &acc_odd_})
-    if (v->size() != 4 * n) v->assign(4 * n, 0.0);
-  if (records_stale_) pack_records();
-  wall_f_.resize(wcon_.size());
-  wall_touch_.resize(wcon_.size());
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
+  // At most one thread per band, so that every thread has a run.
+  const int threads = static_cast<int>(std::min<std::int64_t>(std::max(max_threads, 1), nbands));
+  // The particles' rows and a spill block per run boundary (cleared by their writers).
+  const std::size_t rows = n + static_cast<std::size_t>(threads - 1) * band_;
+  if (fsum_.size() < 4 * rows) fsum_.resize(4 * rows, 0);
+  if (records_stale_) pack_records();
+  wall_f_.resize(2 * wcon_.size());
+  wall_touch_.resize(wcon_.size());
   // Each band's sums are written by the thread that owns the band (pair_band, finish_band), not
   // cleared here: the lines stay in that thread's cache.
   band_sums_.resize(static_cast<std::size_t>(nbands));
-  pass_base_ = kernel_data();  // pair_band picks the accumulators
+  pass_base_ = kernel_data();
   pass_base_.rec = rec_.data();
   pass_nbands_ = nbands;
-  // At most one thread per band, so that every thread has a run.
-  const int threads = static_cast<int>(std::min<std::int64_t>(std::max(max_threads, 1), nbands));
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
   if (busy_.size() < kLine * static_cast<std::size_t>(threads))
@@ -624,10 +612,25 @@ void Simulation::sweep_run(int t, int nt) {
   const std::int64_t b1 = own_split ? cuts_[t + 1] : nbands * (t + 1) / nt;
   // The run is swept downwards: pair(b) completes band b + 1 (its contacts and band b's are
   // then evaluated), which is finished at once. The run's top band is evaluated first, which
-  // is what the next run waits for to finish its bottom band, at its end.
+  // is what the next run waits for to finish its bottom band, at its end. Each band's
+  // accumulators are cleared just before its own contacts add to them (the band above writes
+  // none of its particles); the top band writes the next run's particles into this run's
+  // spill block, which the next run adds when it finishes its bottom band.
+  const std::size_t n = p_.size(), band = band_;
+  const auto band_lo = [&](std::int64_t b) { return static_cast<std::size_t>(b) * band; };
+  const auto band_hi = [&](std::int64_t b) { return std::min(n, band_lo(b) + band); };
+  const std::size_t spill = n + static_cast<std::size_t>(t) * band;  // this run's spill rows
   for (std::int64_t b = b1 - 1; b >= b0; --b) {
     BandSums& s = band_sums_[static_cast<std::size_t>(b)];
-    pair_band(pass_base_, static_cast<std::size_t>(b), s.pair);
+    clear_acc(band_lo(b), band_hi(b));
+    if (b + 1 == b1 && t + 1 < nt) {
+      clear_acc(spill, spill + (band_hi(b1) - band_lo(b1)));
+      const auto split = static_cast<std::int32_t>(band_lo(b1));
+      pair_band(pass_base_, static_cast<std::size_t>(b), s.pair, split,
+                static_cast<std::int32_t>(spill) - split);
+    } else {
+      pair_band(pass_base_, static_cast<std::size_t>(b), s.pair);
+    }
     if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
       std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
     if (b + 1 < b1)
@@ -640,6 +643,11 @@ void Simulation::sweep_run(int t, int nt) {
     for (int spins = 0; prev.load(std::memory_order_acquire) < pass;)
       spin_or_yield(spins, SpinBarrier::kSpins);
     waited = std::chrono::duration<double>(Clock::now() - w0).count();
+    // The run below wrote its contacts' share of the bottom band's particles to its spill rows.
+    std::int64_t* __restrict a = fsum_.data() + 4 * band_lo(b0);
+    const std::int64_t* __restrict from = fsum_.data() + 4 * (spill - band);
+    const std::size_t m = 4 * (band_hi(b0) - band_lo(b0));
+    for (std::size_t k = 0; k < m; ++k) a[k] += from[k];
   }
   finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
   const double worked = std::chrono::duration<double>(Clock::now() - start).count() - waited;
@@ -888,6 +896,47 @@ std::uint64_t Simulation::state_hash() const {
     f.bytes(&wl.a, sizeof(Vec2));
     f.bytes(&wl.b, sizeof(Vec2));
     f.bytes(&wl.velocity, sizeof(Vec2));
+  }
+  f.bytes(&time_, sizeof(time_));
+  return f.h;
+}
+
+std::uint64_t Simulation::canonical_state_hash() const {
+  Fnv f;
+  const std::vector<std::int32_t> by_id = index_by_id();
+  for (const std::int32_t q : by_id) {
+    if (q < 0) continue;
+    const double v[] = {p_.x[q], p_.y[q], p_.vx[q], p_.vy[q], p_.w[q], p_.theta[q], p_.r[q]};
+    f.bytes(&p_.id[q], sizeof(std::int64_t));
+    f.bytes(v, sizeof v);
+  }
+  // Touching contacts by (lower id, higher id); the moment is +M on the contact's i, so it
+  // changes sign when i has the higher id.
+  struct Keyed {
+    std::int64_t a, b;
+    double fs, moment, fn;
+  };
+  std::vector<Keyed> c;
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    if (!(pairs_.fn[k] > 0.0)) continue;
+    const std::int64_t a = p_.id[pairs_.i[k]], b = p_.id[pairs_.j[k]];
+    const bool swap = a > b;
+    c.push_back({swap ? b : a, swap ? a : b, pairs_.fs[k],
+                 swap ? 0.0 - pairs_.moment[k] : pairs_.moment[k], pairs_.fn[k]});
+  }
+  for (std::size_t k = 0; k < wcon_.size(); ++k) {
+    if (!(wcon_.fn[k] > 0.0)) continue;
+    // Wall contacts: the wall as a negative second key.
+    c.push_back({p_.id[wcon_.p[k]], -1 - wcon_.w[k], wcon_.fs[k], wcon_.moment[k], wcon_.fn[k]});
+  }
+  std::sort(c.begin(), c.end(),
+            [](const Keyed& x, const Keyed& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+  for (const Keyed& e : c) f.bytes(&e, sizeof e);
+  for (const auto& wl : walls_) {
+    f.bytes(&wl.a, sizeof(Vec2));
+    f.bytes(&wl.b, sizeof(Vec2));
+    f.bytes(&wl.velocity, sizeof(Vec2));
+    f.bytes(&wl.force, sizeof(Vec2));
   }
   f.bytes(&time_, sizeof(time_));
   return f.h;

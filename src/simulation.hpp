@@ -6,11 +6,11 @@
 //      last build; the ball-wall list (wider skin) if a particle and a wall together moved by
 //      more than its skin;
 //   2. band by band (see below): the band's ball-ball contacts are evaluated and their forces
-//      added to both particles' accumulators (one set for the even bands, one for the odd); as
-//      soon as no contact left to evaluate touches a band's particles (its own contacts and the
-//      band below's are done), that band is finished: its ball-wall contacts add into the
-//      even set, then per particle the two sets are added (and cleared), gravity, local damping
-//      and the centred (leapfrog) update of PFC, all while the band is in the cache;
+//      added to both particles' accumulators; as soon as no contact left to evaluate touches a
+//      band's particles (its own contacts and the band below's are done), that band is
+//      finished: its ball-wall contacts add into the accumulators, then per particle gravity,
+//      local damping and the centred (leapfrog) update of PFC, all while the band is in the
+//      cache;
 //   3. the wall resultants are summed and the controllers (servo) set the wall velocities from
 //      them;
 //   4. walls translate.
@@ -20,6 +20,13 @@
 // bands between the threads follows their measured speed (which never changes a result). run()
 // keeps one parallel region over the steps between two neighbour rebuilds: the serial parts of a
 // step (sums, wall resultants, controllers) run on the master between two spinning barriers.
+// The accumulators are fixed-point integers (pair_kernel.hpp, FixedPoint): each contact's force
+// and torque on a particle is rounded once, and the sums are exact. A particle's net force
+// therefore depends on its contacts only, not on the order in which they are added: not on the
+// thread count, the bands, the particle order or the Verlet skin (which decides how many open
+// candidates the list holds besides the touching pairs). The wall resultants are exact sums of
+// the same integers. So the trajectory is the same, bit for bit, for any skin and thread count;
+// only the energy sums (diagnostics) are grouped by band.
 // With dashpots (or `fused_step` off) step 2 is done as three passes over all particles instead
 // (contacts, walls, integration): the same trajectory bit for bit, the energy sums grouped
 // differently (provided the controllers read only the walls: there they run before the particles
@@ -132,6 +139,14 @@ class Simulation {
   double unbalanced_force_ratio() const;
   /// 64-bit FNV-1a hash of positions, velocities, rotations and contact history.
   std::uint64_t state_hash() const;
+  /// 64-bit FNV-1a hash of the physical state alone: per particle by id (position, velocity,
+  /// rotation, radius), the walls, the clock, and the history of the touching contacts keyed by
+  /// the particles' ids (ball-ball: shear force, rolling moment with the lower id as i, normal
+  /// force; ball-wall: the same by id and wall). Independent of the particle order and of the
+  /// lists' candidates and their order, so comparable between runs with other Verlet skins.
+  std::uint64_t canonical_state_hash() const;
+  /// The fixed-point quanta of the force sums (from the stiffnesses and the largest radius).
+  const FixedPoint& fixed_point() const { return fixed_; }
   /// Particle index by id (ids are stable, indices change when the engine reorders).
   std::vector<std::int32_t> index_by_id() const;
 
@@ -168,13 +183,18 @@ class Simulation {
 
  private:
   void update_masses();
+  void update_fixed_point();
   bool needs_rebuild() const;
   bool needs_wall_rebuild() const;
   void rebuild_wall_list();
   void compute_pair_forces();
   /// The contact list's and the particles' arrays for the contact loop (no accumulators).
   PairKernelData kernel_data();
-  void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy);
+  /// Band `band`'s contacts into acc_; particles j >= j_split are written at j + j_shift.
+  void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy,
+                 std::int32_t j_split = INT32_MAX, std::int32_t j_shift = 0);
+  /// Clears the accumulators of particles (or spill rows) [lo, hi).
+  void clear_acc(std::size_t lo, std::size_t hi);
   void compute_wall_forces();
   void integrate();
   /// Sums of one band or block: dissipation, gravity work, largest squared displacement.
@@ -199,14 +219,14 @@ class Simulation {
   void split_bands(std::int64_t nbands, int threads);
   /// Moves the cuts towards equal times from the runs' measured work (run_work_).
   void balance_bands(int threads);
-  /// Wall contacts [k_lo, k_hi): forces into the even accumulators and wall_f_; adds the
+  /// Wall contacts [k_lo, k_hi): forces into the accumulators and wall_f_; adds the
   /// dissipation to s.
   void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s);
-  /// The wall resultants from wall_f_: summed per block of kBlock particles in contact order,
-  /// the blocks added in order.
+  /// The wall resultants from wall_f_ (exact integer sums).
   void sum_wall_resultants();
   /// Gravity, damping and the update of particles [lo, hi) (hi - lo <= kBlock), their forces
-  /// taken from (and cleared in) the accumulators, their records rewritten; adds to s.
+  /// taken from the accumulators (left as they are: cleared before the next pass adds), their
+  /// records rewritten; adds to s.
   void integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s);
 
   EngineParams params_;
@@ -232,13 +252,9 @@ class Simulation {
                                        ///< last pair build [m]
   std::int64_t builds_since_reorder_ = 0;
   std::vector<std::array<double, 3>> block_scratch_;
-  struct WallPartial {
-    Vec2 force{};
-    int contacts = 0;
-    double stiffness = 0.0;
-  };
-  /// Force of each wall contact on its particle this step, and whether it touched.
-  std::vector<Vec2> wall_f_;
+  /// Force of each wall contact on its particle this step in fixed point (x, y per contact), and
+  /// whether it touched.
+  std::vector<std::int64_t> wall_f_;
   std::vector<unsigned char> wall_touch_;
   std::vector<BandSums> band_sums_;
   /// Per thread (one cache line each): the last fused pass in which it has evaluated its top band.
@@ -252,16 +268,19 @@ class Simulation {
   std::vector<double> band_cost_;   ///< per thread: smoothed seconds per band
   bool dashpots_ = false;           ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
-  /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
-  /// particle (see compute_pair_forces).
-  AlignedDoubles acc_even_, acc_odd_;
+  /// Contact force and torque sums in fixed point (fixed_), (F_x, F_y, T, 0) per particle: rows
+  /// [0, n) the particles, then one spill row block of band_ rows per run boundary of the fused
+  /// pass (the top band of run t writes its contacts' particles of the next run there, added
+  /// by the next run when it finishes its bottom band). After a pass they hold each particle's
+  /// total contact force and torque; each band is cleared before the next pass adds to it.
+  AlignedInt64 fsum_;
+  FixedPoint fixed_;
   /// The contact loop's copy of the particle state, one cache line per particle:
   /// (x, y, r, 0, v_x, v_y, omega, 0). Written by the integration after each update, and whole
   /// (pack_records) after a reordering or any mutable access to the particles.
   AlignedDoubles rec_;
   bool records_stale_ = true;
   void pack_records();
-  std::vector<double> odd_dash_fx_, odd_dash_fy_, odd_dash_t_;
   std::vector<double> vx_old_, vy_old_, w_old_;  ///< velocities before the update (dashpots)
   bool timers_on_ = false;
   std::array<double, 5> timers_{};

@@ -1,13 +1,16 @@
 // Determinism: the state hash after a few thousand steps of a dense, sheared packing is the same
 // for 1, 2 and 4 threads and for two runs in a row (the parallel loops are race-free by
-// construction; see simulation.hpp).
+// construction; see simulation.hpp), and, by particle id, for any Verlet skin (the force sums
+// are exact, so the order and number of the listed candidates cannot change them).
 #include <gtest/gtest.h>
 #include <omp.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <utility>
+#include <vector>
 
 #include "neighbor_search.hpp"
 #include "shear_box.hpp"
@@ -46,15 +49,19 @@ const Packed& packed() {
 
 struct Sheared {
   std::uint64_t hash = 0;
-  double platen_force = 0.0;  // [N/m]
+  std::uint64_t canonical = 0;  // by particle id, without the lists' candidates
+  double platen_force = 0.0;    // [N/m]
   EnergyBudget energy;
+  std::int64_t builds = 0;
+  std::size_t candidates = 0;
 };
 
-Sheared shear(int threads, std::int64_t steps, bool fused = true) {
+Sheared shear(int threads, std::int64_t steps, bool fused = true, double skin_fraction = -1.0) {
   omp_set_num_threads(threads);
   const Packed& k = packed();
   EngineParams engine = k.engine;
   engine.fused_step = fused;
+  if (skin_fraction > 0.0) engine.skin_fraction = skin_fraction;
   Simulation sim(engine, k.p, make_shear_box(k.box));
   sim.set_time_step(0.3 * sim.critical_time_step());
   PlatenServo servo;
@@ -66,7 +73,8 @@ Sheared shear(int threads, std::int64_t steps, bool fused = true) {
   EXPECT_GT(sim.neighbor_builds(), 2) << "the test should cross several neighbour rebuilds";
   EXPECT_GT(sim.pair_contacts().touching(), k.p.size()) << "a dense packing";
   EXPECT_GE(k.p.size() / sim.band_size(), 6u) << "several bands per parallel phase";
-  return {sim.state_hash(), sim.walls()[kTopPlaten].force.y, sim.energy()};
+  return {sim.state_hash(), sim.canonical_state_hash(), sim.walls()[kTopPlaten].force.y,
+          sim.energy(),     sim.neighbor_builds(),      sim.pair_contacts().size()};
 }
 
 std::uint64_t sheared_hash(int threads, std::int64_t steps) {
@@ -106,6 +114,30 @@ TEST(Determinism, FusedBandPassGivesTheBitsOfThreePasses) {
   }
 }
 
+// The Verlet skin decides how many open candidates the list holds, when it is rebuilt, and with
+// it when the particles are reordered and how the bands are cut: none of that may change a
+// particle's force, so the trajectory is the same bit for bit (compared by particle id, since
+// the storage order differs). Shear, servo and rebuilds as above, on 1, 2 and 3 threads.
+TEST(Determinism, SameBitsForAnySkin) {
+  const std::int64_t steps = 4000;
+  const Sheared ref = shear(1, steps, true, 0.1);
+  for (const double skin : {0.02, 0.1, 0.3}) {
+    for (const int threads : {1, 2, 3}) {
+      const Sheared s = shear(threads, steps, true, skin);
+      EXPECT_EQ(s.canonical, ref.canonical) << "skin " << skin << ", " << threads << " threads";
+      EXPECT_EQ(s.platen_force, ref.platen_force) << "skin " << skin;
+      if (skin != 0.1) {
+        // The runs differ in everything but the physics.
+        EXPECT_NE(s.builds, ref.builds) << "skin " << skin;
+        EXPECT_NE(s.candidates, ref.candidates) << "skin " << skin;
+        EXPECT_NE(s.hash, ref.hash) << "skin " << skin << ": the lists should differ";
+      }
+      // The energy sums are grouped by band (diagnostics): equal to rounding.
+      EXPECT_NEAR(s.energy.friction, ref.energy.friction, 1e-12 * ref.energy.friction);
+    }
+  }
+}
+
 TEST(Determinism, SameBitsForTwoRunsInARow) {
   const std::int64_t steps = 3000;
   EXPECT_EQ(sheared_hash(2, steps), sheared_hash(2, steps));
@@ -132,47 +164,161 @@ TEST(Engine, StepsWithoutParticles) {
   }
 }
 
-TEST(NeighborLists, NoTouchingPairOrWallContactIsEverMissing) {
-  // The Verlet criteria (half the skin for pairs, particle + wall travel for the wall list) must
-  // keep every touching pair and every touching ball-wall contact in the lists: checked against a
-  // brute-force search every 25 steps of a fast shear with the servo on.
-  omp_set_num_threads(2);
-  const Packed& k = packed();
+// How the particles and walls move in a lists test.
+// The walls move fast (2 m/s: 0.4 micrometres a step, a largest radius in 440 steps), so that
+// their travel alone brings particles into the wall list's wider skin during the run.
+enum class Motion {
+  kShear,     // the upper box at 2 m/s, the platen on its servo
+  kConfine,   // the locked-in stress released: the platen on a fast servo (up to 2 m/s), the
+              // side walls moving out, then in, at 2 m/s
+  kExpand,    // radius expansion: all radii grow by 0.3 % every 40 steps, the platen on its servo
+  kApproach,  // a loose lattice at rest, the platen and the side walls closing in on it from
+              // two largest radii away at 2 m/s: only the walls' travel can bring a particle
+              // into the wall list's skin
+};
+
+// A lattice of disks at rest, not touching (radii 0.12 and 0.15 mm, 0.36 mm apart), and walls
+// two largest radii from its outer disks.
+Packed lattice() {
+  Packed q;
+  const double rmax = 1.5e-4, pitch = 2.4 * rmax, gap = 2.0 * rmax;
+  const int nx = 40, ny = 20;
+  q.box.length = 2.0 * (gap + rmax) + (nx - 1) * pitch;
+  q.box.height = 2.0 * (gap + rmax) + (ny - 1) * pitch;
+  for (int iy = 0; iy < ny; ++iy)
+    for (int ix = 0; ix < nx; ++ix)
+      q.p.push_back(gap + rmax + ix * pitch, gap + rmax + iy * pitch,
+                    (ix + iy) % 2 == 0 ? rmax : 0.8 * rmax);
+  return q;
+}
+
+struct ListRun {
+  std::uint64_t canonical = 0;       // state after the run (by particle id)
+  std::int64_t builds = 0;           // pair list builds
+  std::int64_t wall_changes = 0;     // steps after which the wall candidates changed
+  std::size_t pairs = 0, walls = 0;  // touching pairs and wall contacts checked
+};
+
+using IdPairs = std::vector<std::pair<std::int64_t, std::int64_t>>;
+
+IdPairs sorted(IdPairs v) {
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+// Every step: the pairs and wall contacts that touch at the positions the step evaluated (a
+// search with zero skin on a copy taken before the step) must be exactly those the step
+// evaluated as touching (fn > 0 after it), compared by particle id; a contact missing from the
+// lists, or found a step late, fails.
+ListRun check_lists(Motion motion, double skin_fraction, int steps) {
+  omp_set_num_threads(1);  // the lists do not depend on the threads (SameBitsForAnySkin)
+  static const Packed loose = lattice();
+  const Packed& k = motion == Motion::kApproach ? loose : packed();
   EngineParams e = k.engine;
-  e.skin_fraction = 0.05;  // a thin skin: many rebuilds of both lists
+  e.skin_fraction = skin_fraction;
   Simulation sim(e, k.p, make_shear_box(k.box));
   sim.set_time_step(0.3 * sim.critical_time_step());
   PlatenServo servo;
   servo.target_force = 150e3 * k.box.length;
+  if (motion == Motion::kConfine || motion == Motion::kApproach) servo.max_speed = 2.0;
+  if (motion == Motion::kShear) set_upper_box_velocity(sim.walls(), 2.0);
+  if (motion == Motion::kApproach) {
+    servo.target_force = 1e9;  // the platen pushed down at full speed (the force never gets there)
+    for (const int w : {kLowerLeft, kUpperLeft}) sim.walls()[w].velocity.x = 2.0;
+    for (const int w : {kLowerRight, kUpperRight}) sim.walls()[w].velocity.x = -2.0;
+  }
   sim.add_controller(servo);
-  set_upper_box_velocity(sim.walls(), 0.25);
-  std::size_t checked_pairs = 0, checked_walls = 0;
-  for (int round = 0; round < 120; ++round) {
-    sim.run(25);
-    const Particles& p = sim.particles();
-    const PairCandidates touching = find_pair_candidates_brute_force(p, 0.0);
-    const PairContacts& pc = sim.pair_contacts();
-    std::set<std::pair<std::int32_t, std::int32_t>> listed;
-    for (std::size_t q = 0; q < pc.size(); ++q) listed.insert({pc.i[q], pc.j[q]});
-    for (std::size_t q = 0; q < touching.i.size(); ++q) {
-      ASSERT_TRUE(listed.count({touching.i[q], touching.j[q]}))
-          << "pair missing at step " << sim.step_count();
-      ++checked_pairs;
+  ListRun out;
+  std::vector<std::int32_t> last_wp, last_ww;
+  for (int step = 0; step < steps; ++step) {
+    if (motion == Motion::kConfine) {
+      const double v = step < steps / 2 ? 2.0 : -2.0;  // out, then in
+      for (const int w : {kLowerLeft, kUpperLeft}) sim.walls()[w].velocity.x = -v;
+      for (const int w : {kLowerRight, kUpperRight}) sim.walls()[w].velocity.x = v;
     }
+    if (motion == Motion::kExpand && step % 40 == 0) {
+      for (double& r : sim.particles().r) r *= 1.003;
+      sim.particles_changed();
+    }
+    const Particles before = std::as_const(sim).particles();
+    const std::vector<Wall> walls_before = sim.walls();
+    sim.run(1);
+    const Particles& p = std::as_const(sim).particles();
+    // Ball-ball.
+    const PairCandidates touch = find_pair_candidates(before, 0.0);
+    IdPairs want, got;
+    for (std::size_t q = 0; q < touch.i.size(); ++q) {
+      const std::int64_t a = before.id[touch.i[q]], b = before.id[touch.j[q]];
+      want.push_back({std::min(a, b), std::max(a, b)});
+    }
+    const PairContacts& pc = sim.pair_contacts();
+    for (std::size_t q = 0; q < pc.size(); ++q) {
+      if (!(pc.fn[q] > 0.0)) continue;
+      const std::int64_t a = p.id[pc.i[q]], b = p.id[pc.j[q]];
+      got.push_back({std::min(a, b), std::max(a, b)});
+    }
+    if (sorted(want) != sorted(got)) {
+      ADD_FAILURE() << "touching pairs at step " << step << ", skin " << skin_fraction
+                    << ", motion " << int(motion) << ": " << want.size() << " touch, " << got.size()
+                    << " evaluated as touching";
+      return out;
+    }
+    out.pairs += want.size();
+    // Ball-wall.
     std::vector<std::int32_t> wp, ww;
-    find_wall_candidates(p, sim.walls(), 0.0, wp, ww);
+    find_wall_candidates(before, walls_before, 0.0, wp, ww);
+    IdPairs wwant, wgot;
+    for (std::size_t q = 0; q < wp.size(); ++q) wwant.push_back({before.id[wp[q]], ww[q]});
     const WallContacts& wc = sim.wall_contacts();
-    std::set<std::pair<std::int32_t, std::int32_t>> wlisted;
-    for (std::size_t q = 0; q < wc.size(); ++q) wlisted.insert({wc.p[q], wc.w[q]});
-    for (std::size_t q = 0; q < wp.size(); ++q) {
-      ASSERT_TRUE(wlisted.count({wp[q], ww[q]}))
-          << "wall contact missing at step " << sim.step_count();
-      ++checked_walls;
+    for (std::size_t q = 0; q < wc.size(); ++q)
+      if (wc.fn[q] > 0.0) wgot.push_back({p.id[wc.p[q]], wc.w[q]});
+    if (sorted(wwant) != sorted(wgot)) {
+      ADD_FAILURE() << "touching wall contacts at step " << step << ", skin " << skin_fraction
+                    << ", motion " << int(motion) << ": " << wwant.size() << " touch, "
+                    << wgot.size() << " evaluated as touching";
+      return out;
+    }
+    out.walls += wwant.size();
+    if (wc.p != last_wp || wc.w != last_ww) ++out.wall_changes;
+    last_wp = wc.p;
+    last_ww = wc.w;
+  }
+  out.canonical = sim.canonical_state_hash();
+  out.builds = sim.neighbor_builds();
+  return out;
+}
+
+TEST(NeighborLists, NoContactIsMissedOrFoundLateAtAnySkin) {
+  // The Verlet criteria (half the skin for pairs; particle plus wall travel against the wall
+  // list's wider skin) must keep every touching pair and ball-wall contact in the lists at every
+  // step, whatever the skin and however the walls move; and the state at the end must be the
+  // same for every skin (history carried over every rebuild).
+  for (const Motion m : {Motion::kShear, Motion::kConfine, Motion::kExpand, Motion::kApproach}) {
+    const int steps = m == Motion::kExpand ? 300 : m == Motion::kApproach ? 1000 : 600;
+    std::uint64_t canonical = 0;
+    for (const double skin : {0.02, 0.05, 0.1, 0.3}) {
+      const ListRun r = check_lists(m, skin, steps);
+      if (HasFailure()) return;
+      if (m == Motion::kApproach) {
+        // The walls reach the lattice and push it: contacts with walls and between disks.
+        EXPECT_GT(r.walls, 2000u);
+        EXPECT_GT(r.pairs, 1000u);
+      } else {
+        EXPECT_GT(r.pairs, 2000u * static_cast<std::size_t>(steps)) << "a dense packing";
+        EXPECT_GT(r.walls, 100u * static_cast<std::size_t>(steps));
+      }
+      if (m != Motion::kExpand) {  // the first step's build, and one from the walls' travel
+        EXPECT_GE(r.wall_changes, 2) << "the wall list should be rebuilt, motion " << int(m);
+      }
+      if (skin == 0.02) {
+        EXPECT_GE(r.builds, 10) << "a thin skin: many rebuilds, motion " << int(m);
+        canonical = r.canonical;
+      }
+      EXPECT_EQ(r.canonical, canonical) << "skin " << skin << ", motion " << int(m);
+      std::printf("motion %d skin %.2f: %lld pair builds, %lld wall list changes\n", int(m), skin,
+                  static_cast<long long>(r.builds), static_cast<long long>(r.wall_changes));
     }
   }
-  EXPECT_GT(sim.neighbor_builds(), 5);
-  EXPECT_GT(checked_pairs, 100000u);
-  EXPECT_GT(checked_walls, 5000u);
 }
 
 TEST(Determinism, SpecimenSameSeedSameBitsDifferentSeedDiffers) {

@@ -2,10 +2,13 @@
 // bit for bit, on random contacts: touching and open, sticking and sliding, rolling springs
 // within and at their cap, ranges of every length modulo 8. The scalar loop itself is checked
 // against the exact physics cases in test_physics.cpp; this test pins the vector one to it.
+// The fixed-point force sums: the same bits in any order of the contacts, and within half a
+// quantum per contact of the floating-point sum.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
+#include <numeric>
 #include <random>
 #include <vector>
 
@@ -19,7 +22,7 @@ struct Scene {
   std::vector<double> x, y, vx, vy, w, r, inv_m;
   std::vector<std::int32_t> ci, cj;
   std::vector<double> fs, moment, fn, rbar, inv_rbar2;
-  AlignedDoubles acc;
+  AlignedInt64 acc;    // fixed point, 4 per particle
   AlignedDoubles rec;  // (x, y, r, 0, vx, vy, w, 0) per particle, as the engine packs them
 };
 
@@ -68,7 +71,7 @@ Scene random_scene(std::size_t n, std::size_t contacts, unsigned seed) {
     s.rbar.push_back(s.r[i] * s.r[j] / rsum);
     s.inv_rbar2.push_back(1.0 / (s.rbar.back() * s.rbar.back()));
   }
-  s.acc.assign(4 * n, 0.0);
+  s.acc.assign(4 * n, 0);
   return s;
 }
 
@@ -102,6 +105,7 @@ PairKernelData bind(Scene& s, bool rolling) {
   p.rolling_friction = rolling ? 0.3 : 0.0;
   d.c = ContactConstants::from(p);
   d.dt = 1.7e-7;
+  d.fixed = FixedPoint::for_contacts(p.normal_stiffness, 2e-4);
   return d;
 }
 
@@ -204,11 +208,118 @@ TEST(PairKernel, ScalarLoopSumsForcesAsEvaluateContact) {
   double fmax = 0.0;
   for (double f : fx) fmax = std::max(fmax, std::fabs(f));
   ASSERT_GT(fmax, 0.0);
+  // Each contact's components are rounded once to a multiple of the quantum q (half a quantum at
+  // most), a particle has a few contacts, and the reference sums round too (1e-12 relative).
+  const FixedPoint& fp = d.fixed;
   for (std::size_t q = 0; q < 300; ++q) {
-    EXPECT_NEAR(s.acc[4 * q], fx[q], 1e-12 * fmax);
-    EXPECT_NEAR(s.acc[4 * q + 1], fy[q], 1e-12 * fmax);
-    EXPECT_NEAR(s.acc[4 * q + 2], t[q], 1e-12 * fmax * 2e-4);
-    EXPECT_EQ(s.acc[4 * q + 3], 0.0);
+    EXPECT_NEAR(static_cast<double>(s.acc[4 * q]) * fp.q_force, fx[q],
+                8 * fp.q_force + 1e-12 * fmax);
+    EXPECT_NEAR(static_cast<double>(s.acc[4 * q + 1]) * fp.q_force, fy[q],
+                8 * fp.q_force + 1e-12 * fmax);
+    EXPECT_NEAR(static_cast<double>(s.acc[4 * q + 2]) * fp.q_torque, t[q],
+                8 * fp.q_torque + 1e-12 * fmax * 2e-4);
+    EXPECT_EQ(s.acc[4 * q + 3], 0);
+  }
+}
+
+TEST(PairKernel, FixedPointQuantaFollowTheLargestContactForce) {
+  // F_max = k_n 2 R_max lies in [2^54, 2^55) quanta; the torque quantum follows F_max R_max.
+  for (const double kn : {1.5e8, 1e5, 3e11}) {
+    for (const double rmax : {1.75e-4, 1e-2, 3e-6}) {
+      const FixedPoint f = FixedPoint::for_contacts(kn, rmax);
+      const double fmax = kn * 2.0 * rmax;
+      EXPECT_GE(fmax / f.q_force, 0x1p54) << kn << " " << rmax;
+      EXPECT_LT(fmax / f.q_force, 0x1p55) << kn << " " << rmax;
+      EXPECT_GE(fmax * rmax / f.q_torque, 0x1p54);
+      EXPECT_LT(fmax * rmax / f.q_torque, 0x1p55);
+      EXPECT_EQ(f.q_force * f.inv_force, 1.0);
+      EXPECT_EQ(f.q_torque * f.inv_torque, 1.0);
+      // The quantum is below the rounding of the overlap: k_n ulp(R_max).
+      const double kn_ulp = kn * (std::nextafter(rmax, 1.0) - rmax);
+      EXPECT_LT(f.q_force, kn_ulp);
+      EXPECT_GT(f.q_force, 0.25 * kn_ulp);
+    }
+  }
+  // Rounding to nearest, ties to even, and symmetric: -v gives minus the integer of v.
+  EXPECT_EQ(to_fixed(2.5, 1.0), 2);
+  EXPECT_EQ(to_fixed(3.5, 1.0), 4);
+  EXPECT_EQ(to_fixed(-2.5, 1.0), -2);
+  EXPECT_EQ(to_fixed(1.25, 4.0), 5);
+  const FixedPoint none = FixedPoint::for_contacts(0.0, 1e-3);  // no stiffness: the defaults
+  EXPECT_EQ(none.q_force, 0x1p-55);
+}
+
+TEST(PairKernel, SumsDoNotDependOnTheOrderOfTheContacts) {
+  // The same contacts in another order (the list's order depends on the skin, the touching-first
+  // partition and the particle order): every particle's sums the same, bit for bit, in both
+  // loops. Each contact is evaluated alone, so its history must also come out the same.
+  for (const bool rolling : {true, false}) {
+    const Scene base = random_scene(2000, 1500, 5);
+    const auto nc = static_cast<std::int32_t>(base.ci.size());
+    Scene a = base;
+    const PairKernelData da = bind(a, rolling);
+    pair_forces_scalar(da, 0, nc);
+    // Reversed and shuffled, the history arrays permuted with the pairs.
+    std::vector<std::size_t> order(base.ci.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::shuffle(order.begin(), order.end(), std::mt19937(17));
+    Scene b = base;
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      b.ci[k] = base.ci[order[k]];
+      b.cj[k] = base.cj[order[k]];
+      b.fs[k] = base.fs[order[k]];
+      b.moment[k] = base.moment[order[k]];
+      b.rbar[k] = base.rbar[order[k]];
+      b.inv_rbar2[k] = base.inv_rbar2[order[k]];
+    }
+    Scene c = b;
+    const PairKernelData db = bind(b, rolling);
+    pair_forces_scalar(db, 0, nc);
+    EXPECT_TRUE(same_bits(a.acc, b.acc)) << "scalar loop, shuffled contacts";
+    if (pair_simd_available()) {
+      const PairKernelData dc = bind(c, rolling);
+      pair_forces_simd(dc, 0, nc);
+      EXPECT_TRUE(same_bits(a.acc, c.acc)) << "vector loop, shuffled contacts";
+    }
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      ASSERT_TRUE(same_bits(b.fs[k], a.fs[order[k]]));
+      ASSERT_TRUE(same_bits(b.moment[k], a.moment[order[k]]));
+    }
+    // The sums are not trivially zero.
+    std::size_t nonzero = 0;
+    for (const std::int64_t v : a.acc) nonzero += v != 0 ? 1 : 0;
+    EXPECT_GT(nonzero, 2000u);
+  }
+}
+
+TEST(PairKernel, SpilledParticlesAreWrittenElsewhere) {
+  // Particles j >= j_split are written at j + j_shift (the engine's run boundaries): the sums
+  // moved there are the ones the particles get without the split.
+  const Scene base = random_scene(600, 500, 8);
+  const auto nc = static_cast<std::int32_t>(base.ci.size());
+  const std::int32_t split = 300, rows = 600 + 600;
+  for (const bool simd : {false, true}) {
+    if (simd && !pair_simd_available()) continue;
+    Scene a = base, b = base;
+    b.acc.assign(4 * static_cast<std::size_t>(rows), 0);
+    const PairKernelData da = bind(a, true);
+    PairKernelData db = bind(b, true);
+    db.j_split = split;
+    db.j_shift = 600 - split;  // particle j >= 300 at row 600 + (j - 300)
+    (simd ? pair_forces_simd : pair_forces_scalar)(da, 0, nc);
+    (simd ? pair_forces_simd : pair_forces_scalar)(db, 0, nc);
+    std::size_t moved = 0;
+    for (std::size_t q = 0; q < 600; ++q) {
+      for (int c = 0; c < 4; ++c) {
+        // As i, particle q writes its own row; as j >= split, the shifted one.
+        const std::int64_t total =
+            b.acc[4 * q + c] +
+            (q >= static_cast<std::size_t>(split) ? b.acc[4 * (q + 300) + c] : 0);
+        ASSERT_EQ(total, a.acc[4 * q + c]) << q << " " << c;
+        if (q >= static_cast<std::size_t>(split)) moved += b.acc[4 * (q + 300) + c] != 0 ? 1 : 0;
+      }
+    }
+    EXPECT_GT(moved, 100u) << simd;
   }
 }
 
