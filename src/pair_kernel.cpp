@@ -41,48 +41,28 @@ FixedPoint FixedPoint::for_contacts(double kn_max, double r_max) {
   return f;
 }
 
-void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
-                           const double* vx, const double* vy, const double* w, std::int64_t lo,
-                           std::int64_t hi) {
-  std::int64_t q = lo;
-#ifdef GRANSHEAR_PAIR_AVX512
-  // Eight particles at a time: the 8 x 8 transpose of (x, y, r, 0, vx, vy, w, 0).
-  const __m512d z = _mm512_setzero_pd();
-  for (; q + 8 <= hi; q += 8) {
-    const __m512d X = _mm512_loadu_pd(x + q), Y = _mm512_loadu_pd(y + q);
-    const __m512d R = _mm512_loadu_pd(r + q), VX = _mm512_loadu_pd(vx + q);
-    const __m512d VY = _mm512_loadu_pd(vy + q), W = _mm512_loadu_pd(w + q);
-    // 128-bit blocks of particle pairs: u0 = (x0 y0 | x2 y2 | x4 y4 | x6 y6), u1 the odd ones.
-    const __m512d u0 = _mm512_unpacklo_pd(X, Y), u1 = _mm512_unpackhi_pd(X, Y);
-    const __m512d u2 = _mm512_unpacklo_pd(R, z), u3 = _mm512_unpackhi_pd(R, z);
-    const __m512d u4 = _mm512_unpacklo_pd(VX, VY), u5 = _mm512_unpackhi_pd(VX, VY);
-    const __m512d u6 = _mm512_unpacklo_pd(W, z), u7 = _mm512_unpackhi_pd(W, z);
-    // 0x88 takes blocks 0, 2 of each operand, 0xDD blocks 1, 3.
-    const __m512d s0 = _mm512_shuffle_f64x2(u0, u2, 0x88), s1 = _mm512_shuffle_f64x2(u4, u6, 0x88);
-    const __m512d s2 = _mm512_shuffle_f64x2(u0, u2, 0xDD), s3 = _mm512_shuffle_f64x2(u4, u6, 0xDD);
-    const __m512d s4 = _mm512_shuffle_f64x2(u1, u3, 0x88), s5 = _mm512_shuffle_f64x2(u5, u7, 0x88);
-    const __m512d s6 = _mm512_shuffle_f64x2(u1, u3, 0xDD), s7 = _mm512_shuffle_f64x2(u5, u7, 0xDD);
-    double* out = rec + 8 * q;
-    _mm512_store_pd(out, _mm512_shuffle_f64x2(s0, s1, 0x88));       // particle q
-    _mm512_store_pd(out + 8, _mm512_shuffle_f64x2(s4, s5, 0x88));   // q + 1
-    _mm512_store_pd(out + 16, _mm512_shuffle_f64x2(s2, s3, 0x88));  // q + 2
-    _mm512_store_pd(out + 24, _mm512_shuffle_f64x2(s6, s7, 0x88));  // q + 3
-    _mm512_store_pd(out + 32, _mm512_shuffle_f64x2(s0, s1, 0xDD));  // q + 4
-    _mm512_store_pd(out + 40, _mm512_shuffle_f64x2(s4, s5, 0xDD));  // q + 5
-    _mm512_store_pd(out + 48, _mm512_shuffle_f64x2(s2, s3, 0xDD));  // q + 6
-    _mm512_store_pd(out + 56, _mm512_shuffle_f64x2(s6, s7, 0xDD));  // q + 7
+void pack_particle_records(double* rec, const Particles& p, std::int64_t lo, std::int64_t hi) {
+  for (std::int64_t q = lo; q < hi; ++q) {
+    double* out = rec + kRecordSize * q;
+    out[kRecX] = p.x[q];
+    out[kRecY] = p.y[q];
+    out[kRecR] = p.r[q];
+    out[kRecInvM] = p.inv_m[q];
+    out[kRecVx] = p.vx[q];
+    out[kRecVy] = p.vy[q];
+    out[kRecW] = p.w[q];
+    out[kRecInvI] = p.inv_i[q];
   }
-#endif
-  for (; q < hi; ++q) {
-    double* out = rec + 8 * q;
-    out[0] = x[q];
-    out[1] = y[q];
-    out[2] = r[q];
-    out[3] = 0.0;
-    out[4] = vx[q];
-    out[5] = vy[q];
-    out[6] = w[q];
-    out[7] = 0.0;
+}
+
+void unpack_particle_records(const double* rec, Particles& p, std::int64_t lo, std::int64_t hi) {
+  for (std::int64_t q = lo; q < hi; ++q) {
+    const double* in = rec + kRecordSize * q;
+    p.x[q] = in[kRecX];
+    p.y[q] = in[kRecY];
+    p.vx[q] = in[kRecVx];
+    p.vy[q] = in[kRecVy];
+    p.w[q] = in[kRecW];
   }
 }
 
@@ -93,8 +73,10 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
   for (std::int32_t k = lo; k < hi; ++k) {
     const int lane = (k - lo) & (kLanes - 1);
     const std::int32_t i = d.ci[k], j = d.cj[k];
-    const double dx = d.x[j] - d.x[i], dy = d.y[j] - d.y[i];
-    const double rsum = d.r[i] + d.r[j];
+    const double* __restrict pi = d.rec + kRecordSize * static_cast<std::size_t>(i);
+    const double* __restrict pj = d.rec + kRecordSize * static_cast<std::size_t>(j);
+    const double dx = pj[kRecX] - pi[kRecX], dy = pj[kRecY] - pi[kRecY];
+    const double rsum = pi[kRecR] + pj[kRecR];
     const double d2 = dx * dx + dy * dy;
     if (d2 > rsum * rsum || d2 == 0.0) {
       // Not touching: no force, and the history is reset. Energy left in the shear and rolling
@@ -110,11 +92,11 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
     const double dist = std::sqrt(d2);
     const double inv = 1.0 / dist;
     const Vec2 nrm{dx * inv, dy * inv};
-    const double m_eff = c.dashpots ? 1.0 / (d.inv_m[i] + d.inv_m[j]) : 0.0;
+    const double m_eff = c.dashpots ? 1.0 / (pi[kRecInvM] + pj[kRecInvM]) : 0.0;
     ContactHistory h{d.fs[k], d.moment[k]};
-    const ContactResult res =
-        evaluate_contact(c, nrm, rsum - dist, Vec2{d.vx[j] - d.vx[i], d.vy[j] - d.vy[i]}, d.w[i],
-                         d.w[j], d.r[i], d.r[j], d.rbar[k], d.inv_rbar2[k], m_eff, d.dt, h);
+    const ContactResult res = evaluate_contact(
+        c, nrm, rsum - dist, Vec2{pj[kRecVx] - pi[kRecVx], pj[kRecVy] - pi[kRecVy]}, pi[kRecW],
+        pj[kRecW], pi[kRecR], pj[kRecR], d.rbar[k], d.inv_rbar2[k], m_eff, d.dt, h);
     d.fs[k] = h.shear_force;
     d.moment[k] = h.moment;
     d.fn[k] = res.normal_force;
@@ -134,10 +116,10 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
     if (c.dashpots) {
       d.dash_fx[i] -= res.dashpot_on_j.x;
       d.dash_fy[i] -= res.dashpot_on_j.y;
-      d.dash_t[i] -= d.r[i] * res.dashpot_torque;
+      d.dash_t[i] -= pi[kRecR] * res.dashpot_torque;
       d.dash_fx[j] += res.dashpot_on_j.x;
       d.dash_fy[j] += res.dashpot_on_j.y;
-      d.dash_t[j] -= d.r[j] * res.dashpot_torque;
+      d.dash_t[j] -= pj[kRecR] * res.dashpot_torque;
     }
   }
   return {sum_lanes(e_slip), sum_lanes(e_roll)};

@@ -18,6 +18,8 @@
 #include <cstdint>
 
 #include "contact_law.hpp"
+#include "integrator.hpp"
+#include "particles.hpp"
 
 namespace gs {
 
@@ -56,16 +58,8 @@ struct PairKernelData {
   double* fn = nullptr;      ///< normal spring force of this step (0: not touching) [N/m]
   const double* rbar = nullptr;
   const double* inv_rbar2 = nullptr;
-  // Particles.
-  const double* x = nullptr;
-  const double* y = nullptr;
-  const double* vx = nullptr;
-  const double* vy = nullptr;
-  const double* w = nullptr;
-  const double* r = nullptr;
-  const double* inv_m = nullptr;
-  /// The same particle state as records, one cache line per particle, 64-byte aligned:
-  /// (x, y, r, 0, v_x, v_y, omega, 0). Read by the AVX-512 loop instead of the arrays above.
+  /// The particles: the engine's records, one cache line per particle, 64-byte aligned:
+  /// (x, y, r, 1/m, v_x, v_y, omega, 1/I) (integrator.hpp).
   const double* rec = nullptr;
   /// Force and torque accumulators, four fixed-point integers per particle: (F_x / q_force,
   /// F_y / q_force, T / q_torque, 0), 32-byte aligned. Particle j >= j_split is written at index
@@ -88,11 +82,11 @@ struct PairEnergy {
   double rolling = 0.0;
 };
 
-/// Writes the records (x, y, r, 0, v_x, v_y, omega, 0) of particles [lo, hi) into rec (8 doubles
-/// per particle, 64-byte aligned, so that every record is a cache line; any lo).
-void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
-                           const double* vx, const double* vy, const double* w, std::int64_t lo,
-                           std::int64_t hi);
+/// Writes the records (x, y, r, 1/m, v_x, v_y, omega, 1/I) of particles [lo, hi) into rec (8
+/// doubles per particle, 64-byte aligned, so that every record is a cache line; any lo).
+void pack_particle_records(double* rec, const Particles& p, std::int64_t lo, std::int64_t hi);
+/// The inverse: the records' fields into the particle arrays (x, y, v_x, v_y, omega).
+void unpack_particle_records(const double* rec, Particles& p, std::int64_t lo, std::int64_t hi);
 
 /// Portable implementation.
 PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int32_t hi);

@@ -23,11 +23,6 @@ std::int64_t num_blocks(std::size_t n) {
   return (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock;
 }
 
-/// sign(v) in {-1, 0, 1}, without branches.
-inline double sgn(double v) {
-  return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0);
-}
-
 template <class T>
 void apply_perm(std::vector<T>& v, const std::vector<std::int32_t>& perm) {
   std::vector<T> out(v.size());
@@ -79,6 +74,7 @@ void Simulation::update_masses() {
     p_.inv_m[k] = 1.0 / m;
     p_.inv_i[k] = 2.0 / (m * p_.r[k] * p_.r[k]);
   }
+  records_stale_ = true;  // the records hold 1/m and 1/I
   const double rmin = p_.size() ? *std::min_element(p_.r.begin(), p_.r.end()) : 0.0;
   const double rmax = p_.size() ? *std::max_element(p_.r.begin(), p_.r.end()) : 0.0;
   skin_ = params_.skin_fraction * rmin;
@@ -125,10 +121,14 @@ bool Simulation::needs_wall_rebuild() const {
   return wall_particle_disp_ + std::sqrt(max_disp2_) + std::sqrt(wd2) >= wall_skin_;
 }
 
+DiskView Simulation::record_view() {
+  if (records_stale_) pack_records();
+  return {rec_.data() + kRecX, rec_.data() + kRecY, rec_.data() + kRecR, kRecordSize, p_.size()};
+}
+
 void Simulation::rebuild_wall_list() {
-  std::vector<std::int32_t> cp, cw;
-  find_wall_candidates(p_, walls_, wall_skin_, cp, cw);
-  wcon_.rebuild(cp, cw);
+  find_wall_candidates(record_view(), walls_, wall_skin_, wall_cp_, wall_cw_);
+  wcon_.rebuild(wall_cp_, wall_cw_);
   wall_ref_.resize(walls_.size());
   for (std::size_t k = 0; k < walls_.size(); ++k) wall_ref_[k] = walls_[k].a;
   // A particle's travel since this build is at most its travel since the pair build (bounded by
@@ -145,7 +145,9 @@ void Simulation::rebuild_neighbors() {
   builds_since_reorder_ = reorder ? 0 : builds_since_reorder_ + 1;
   const bool walls_stale = force_rebuild_ || needs_wall_rebuild();
   if (n > 0 && reorder) {
-    // Reorder particles along rows of cells for memory locality and narrow bands.
+    // Reorder particles along rows of cells for memory locality and narrow bands (on the
+    // particle arrays, brought up to date first; the records are packed from them again).
+    sync_view();
     const double rmax = *std::max_element(p_.r.begin(), p_.r.end());
     const std::vector<std::int32_t> perm = spatial_order(p_, 2.0 * rmax);
     bool identity = true;
@@ -160,10 +162,12 @@ void Simulation::rebuild_neighbors() {
       for (std::size_t k = 0; k < n; ++k) old_to_new[perm[k]] = static_cast<std::int32_t>(k);
       pairs_.remap(old_to_new, n);
       wcon_.remap(old_to_new);
-      records_stale_ = true;  // the records follow the old order
+      records_stale_ = true;  // the records and the accumulators follow the old order
     }
   }
-  const PairCandidates cand = find_pair_candidates(p_, skin_);
+  const DiskView view = record_view();
+  find_pair_candidates(view, skin_, cand_, search_);
+  const PairCandidates& cand = cand_;
   // Band size: every contact (i, j) must have j < (band(i) + 2) B, i.e. j - i < B suffices.
   std::int32_t gap = 0;
   const auto m = static_cast<std::int64_t>(cand.i.size());
@@ -177,8 +181,12 @@ void Simulation::rebuild_neighbors() {
   pairs_.rebuild(cand, n, old_band, band_, p_.r);
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
-  x_ref_ = p_.x;
-  y_ref_ = p_.y;
+  x_ref_.resize(n);
+  y_ref_.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    x_ref_[q] = rec_[kRecordSize * q + kRecX];
+    y_ref_[q] = rec_[kRecordSize * q + kRecY];
+  }
   max_disp2_ = 0.0;
   if (walls_stale) rebuild_wall_list();
   force_rebuild_ = false;
@@ -187,10 +195,45 @@ void Simulation::rebuild_neighbors() {
 
 void Simulation::pack_records() {
   const std::size_t n = p_.size();
-  if (rec_.size() != 8 * n) rec_.assign(8 * n, 0.0);
-  pack_particle_records(rec_.data(), p_.x.data(), p_.y.data(), p_.r.data(), p_.vx.data(),
-                        p_.vy.data(), p_.w.data(), 0, static_cast<std::int64_t>(n));
+  if (rec_.size() != kRecordSize * n) rec_.assign(kRecordSize * n, 0.0);
+  pack_particle_records(rec_.data(), p_, 0, static_cast<std::int64_t>(n));
   records_stale_ = false;
+  // p_ holds the state now, its net forces included (until the next pass writes fsum_).
+  view_stale_ = false;
+  forces_valid_ = false;
+}
+
+IntegrateData Simulation::integrate_data() {
+  IntegrateData d;
+  d.rec = rec_.data();
+  d.theta = p_.theta.data();
+  d.acc = fsum_.data();
+  d.x_ref = x_ref_.data();
+  d.y_ref = y_ref_.data();
+  d.q_force = fixed_.q_force;
+  d.q_torque = fixed_.q_torque;
+  d.dt = dt_;
+  d.alpha = params_.local_damping;
+  d.g = params_.gravity;
+  d.grav_density = params_.density * std::numbers::pi;
+  return d;
+}
+
+void Simulation::sync_view() const {
+  if (!view_stale_) return;
+  const auto n = static_cast<std::int64_t>(p_.size());
+  unpack_particle_records(rec_.data(), p_, 0, n);
+  if (forces_valid_) {
+    IntegrateData d;
+    d.rec = const_cast<double*>(rec_.data());  // read only here
+    d.acc = fsum_.data();
+    d.q_force = fixed_.q_force;
+    d.q_torque = fixed_.q_torque;
+    d.g = params_.gravity;
+    d.grav_density = params_.density * std::numbers::pi;
+    for (std::int64_t q = 0; q < n; ++q) net_force(d, q, p_.fx[q], p_.fy[q], p_.t[q]);
+  }
+  view_stale_ = false;
 }
 
 PairKernelData Simulation::kernel_data() {
@@ -202,13 +245,6 @@ PairKernelData Simulation::kernel_data() {
   d.fn = pairs_.fn.data();
   d.rbar = pairs_.rbar.data();
   d.inv_rbar2 = pairs_.inv_rbar2.data();
-  d.x = p_.x.data();
-  d.y = p_.y.data();
-  d.vx = p_.vx.data();
-  d.vy = p_.vy.data();
-  d.w = p_.w.data();
-  d.r = p_.r.data();
-  d.inv_m = p_.inv_m.data();
   d.c = bb_;
   d.dt = dt_;
   d.acc = fsum_.data();
@@ -287,11 +323,12 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
   for (std::size_t k = k_lo; k < k_hi; ++k) {
     const std::int32_t q = wcon_.p[k];
     const Wall& wl = walls_[wcon_.w[k]];
-    const Vec2 xq{p_.x[q], p_.y[q]};
+    const double* __restrict rc = rec_.data() + kRecordSize * static_cast<std::size_t>(q);
+    const Vec2 xq{rc[kRecX], rc[kRecY]};
     const Vec2 cp = closest_point_on_segment(wl.a, wl.b, xq);
     const Vec2 d = xq - cp;
     const double d2 = norm2(d);
-    const double rq = p_.r[q];
+    const double rq = rc[kRecR];
     if (d2 > rq * rq || d2 == 0.0) {
       const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
       e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
@@ -304,9 +341,10 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
     const double dist = std::sqrt(d2);
     const Vec2 nrm = (1.0 / dist) * d;
     ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
-    const double m_eff = 1.0 / p_.inv_m[q];
-    const ContactResult res = evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0,
-                                               p_.w[q], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
+    const double m_eff = 1.0 / rc[kRecInvM];
+    const ContactResult res =
+        evaluate_contact(c, nrm, rq - dist, Vec2{rc[kRecVx], rc[kRecVy]} - wl.velocity, 0.0,
+                         rc[kRecW], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
     wcon_.fs[k] = h.shear_force;
     wcon_.moment[k] = h.moment;
     wcon_.fn[k] = res.normal_force;
@@ -410,83 +448,30 @@ double lane_sum(const double* __restrict v, std::int64_t lo, std::int64_t hi) {
 }  // namespace
 
 void Simulation::integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s) {
-  const double dt = dt_;
-  const double alpha = params_.local_damping;
-  const Vec2 g = params_.gravity;
-  const bool gravity = g.x != 0.0 || g.y != 0.0;
-  const double grav_density = params_.density * std::numbers::pi;  // gravitational mass / R^2
-  double* __restrict x = p_.x.data();
-  double* __restrict y = p_.y.data();
-  double* __restrict vx = p_.vx.data();
-  double* __restrict vy = p_.vy.data();
-  double* __restrict w = p_.w.data();
-  double* __restrict th = p_.theta.data();
-  double* __restrict fx = p_.fx.data();
-  double* __restrict fy = p_.fy.data();
-  double* __restrict tq = p_.t.data();
-  const std::int64_t* __restrict acc = fsum_.data();
-  const double q_force = fixed_.q_force, q_torque = fixed_.q_torque;
-  double* __restrict rc = rec_.data();
-  const double* __restrict r = p_.r.data();
-  const double* __restrict inv_m = p_.inv_m.data();
-  const double* __restrict inv_i = p_.inv_i.data();
-  const double* __restrict xr = x_ref_.data();
-  const double* __restrict yr = y_ref_.data();
   // Per-particle energy increments of this range, summed below: on the stack, so they stay in
   // the L1 cache.
   alignas(64) double damp_block[kBlock], grav_block[kBlock];
-  double* __restrict e_damp = damp_block;
-  double* __restrict e_grav = grav_block;
-  double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
-#pragma omp simd reduction(max : d2max)
-  for (std::int64_t q = lo; q < hi; ++q) {
-    // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
-    const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
-    const double gx = mg * g.x, gy = mg * g.y;
-    // Contact forces: the exact fixed-point sums of the pair and wall contacts.
-    const double fxq = static_cast<double>(acc[4 * q]) * q_force + gx;
-    const double fyq = static_cast<double>(acc[4 * q + 1]) * q_force + gy;
-    const double tqq = static_cast<double>(acc[4 * q + 2]) * q_torque;
-    fx[q] = fxq;
-    fy[q] = fyq;
-    tq[q] = tqq;
-    const double vx0 = vx[q], vy0 = vy[q], w0 = w[q];
-    const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
-    const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
-    const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
-    const double vx1 = vx0 + (fxq + dfx) * inv_m[q] * dt;
-    const double vy1 = vy0 + (fyq + dfy) * inv_m[q] * dt;
-    const double w1 = w0 + (tqq + dtq) * inv_i[q] * dt;
-    vx[q] = vx1;
-    vy[q] = vy1;
-    w[q] = w1;
-    const double x1 = x[q] + vx1 * dt, y1 = y[q] + vy1 * dt;
-    x[q] = x1;
-    y[q] = y1;
-    th[q] += w1 * dt;
-    // Work of the damping and gravity forces over the step with the mean velocity, which
-    // makes the kinetic-energy balance of the centred scheme exact.
-    e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-    e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
-    const double ddx = x1 - xr[q], ddy = y1 - yr[q];
-    const double dd = ddx * ddx + ddy * ddy;
-    d2max = d2max > dd ? d2max : dd;
-  }
-  // The contact loop's copy of these particles, while they are in the cache.
-  pack_particle_records(rc, x, y, r, vx, vy, w, lo, hi);
-  s.damp += lane_sum(e_damp, 0, hi - lo);
-  if (gravity) s.grav += lane_sum(e_grav, 0, hi - lo);
-  s.d2max = std::max(s.d2max, d2max);
+  const IntegrateData d = integrate_data();
+  double d2max = s.d2max;  // a max does not depend on the order
+  integrate_simd(d, lo, hi, damp_block, grav_block, d2max);
+  s.damp += lane_sum(damp_block, 0, hi - lo);
+  if (d.g.x != 0.0 || d.g.y != 0.0) s.grav += lane_sum(grav_block, 0, hi - lo);
+  s.d2max = d2max;
 }
 
 void Simulation::integrate() {
+  if (records_stale_) pack_records();  // a controller changed the particles
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
   const double dt = dt_;
+  const auto vel = [&](std::size_t q, int f) { return rec_[kRecordSize * q + f]; };
   if (dashpots_) {  // keep the old velocities for the dashpot work (collision tests only)
-    vx_old_ = p_.vx;
-    vy_old_ = p_.vy;
-    w_old_ = p_.w;
+    for (auto* v : {&vx_old_, &vy_old_, &w_old_}) v->resize(n);
+    for (std::size_t q = 0; q < n; ++q) {
+      vx_old_[q] = vel(q, kRecVx);
+      vy_old_[q] = vel(q, kRecVy);
+      w_old_[q] = vel(q, kRecW);
+    }
   }
   std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1)
@@ -502,12 +487,13 @@ void Simulation::integrate() {
     // velocities before and after the update, recovered from the position change).
     double e = 0.0;
     for (std::size_t q = 0; q < n; ++q) {
-      e -= dash_fx_[q] * (p_.vx[q] + vx_old_[q]) * 0.5 * dt +
-           dash_fy_[q] * (p_.vy[q] + vy_old_[q]) * 0.5 * dt +
-           dash_t_[q] * (p_.w[q] + w_old_[q]) * 0.5 * dt;
+      e -= dash_fx_[q] * (vel(q, kRecVx) + vx_old_[q]) * 0.5 * dt +
+           dash_fy_[q] * (vel(q, kRecVy) + vy_old_[q]) * 0.5 * dt +
+           dash_t_[q] * (vel(q, kRecW) + w_old_[q]) * 0.5 * dt;
     }
     acc_.dashpot += e;
   }
+  view_stale_ = forces_valid_ = true;
 }
 
 void Simulation::finish_band(std::size_t band, BandSums& s) {
@@ -671,6 +657,7 @@ void Simulation::close_pass(int threads) {
     acc_.gravity_work += e.grav;
     max_disp2_ = std::max(max_disp2_, e.d2max);
   }
+  view_stale_ = forces_valid_ = true;
 }
 
 void Simulation::fused_forces_and_motion() {
@@ -718,6 +705,11 @@ void Simulation::end_step(bool controllers) {
 }
 
 void Simulation::step() {
+  step_once();
+  sync_view();
+}
+
+void Simulation::step_once() {
   begin_step();
   using Clock = std::chrono::steady_clock;
   const auto t1 = Clock::now();
@@ -747,7 +739,7 @@ void Simulation::run(std::int64_t steps) {
   std::int64_t done = 0;
   while (done < steps) {
     if (!fused() || max_threads < 2) {
-      step();
+      step_once();
       ++done;
       continue;
     }
@@ -791,6 +783,7 @@ void Simulation::run(std::int64_t steps) {
       }
     }
   }
+  sync_view();
 }
 
 Simulation::NeighborState Simulation::neighbor_state() const {
@@ -822,6 +815,7 @@ void Simulation::restore_neighbor_state(const NeighborState& s) {
 }
 
 double Simulation::kinetic_energy() const {
+  sync_view();
   double e = 0.0;
   for (std::size_t k = 0; k < p_.size(); ++k) {
     e += 0.5 * (p_.vx[k] * p_.vx[k] + p_.vy[k] * p_.vy[k]) / p_.inv_m[k] +
@@ -863,6 +857,7 @@ EnergyBudget Simulation::energy() const {
 }
 
 double Simulation::unbalanced_force_ratio() const {
+  sync_view();
   double fsum = 0.0, csum = 0.0;
   std::size_t nc = 0;
   for (std::size_t k = 0; k < p_.size(); ++k) fsum += std::hypot(p_.fx[k], p_.fy[k]);
@@ -881,6 +876,7 @@ double Simulation::unbalanced_force_ratio() const {
 }
 
 std::uint64_t Simulation::state_hash() const {
+  sync_view();
   Fnv f;
   for (const auto* v : {&p_.x, &p_.y, &p_.vx, &p_.vy, &p_.w, &p_.theta, &p_.r}) f.vec(*v);
   f.vec(p_.id);
@@ -902,6 +898,7 @@ std::uint64_t Simulation::state_hash() const {
 }
 
 std::uint64_t Simulation::canonical_state_hash() const {
+  sync_view();
   Fnv f;
   const std::vector<std::int32_t> by_id = index_by_id();
   for (const std::int32_t q : by_id) {

@@ -40,6 +40,7 @@
 #include "aligned.hpp"
 #include "contact_list.hpp"
 #include "contact_params.hpp"
+#include "integrator.hpp"
 #include "pair_kernel.hpp"
 #include "particles.hpp"
 #include "wall.hpp"
@@ -97,13 +98,20 @@ class Simulation {
   void clear_controllers() { controllers_.clear(); }
 
   // --- state -----------------------------------------------------------------------------------
-  /// Mutable access marks the particle records (see rec_) stale: they are rebuilt before the
-  /// next force evaluation.
+  /// The particles. The engine steps its own records (see rec_); these arrays are brought up to
+  /// date from them at the end of step() and run() and whenever they are asked for (a controller
+  /// inside run() sees the current state too). Mutable access marks the records stale: they are
+  /// rebuilt from these arrays before the next force evaluation. Not to be called from several
+  /// threads at once.
   Particles& particles() {
+    sync_view();
     records_stale_ = true;
     return p_;
   }
-  const Particles& particles() const { return p_; }
+  const Particles& particles() const {
+    sync_view();
+    return p_;
+  }
   std::vector<Wall>& walls() { return walls_; }
   const std::vector<Wall>& walls() const { return walls_; }
   const PairContacts& pair_contacts() const { return pairs_; }
@@ -214,6 +222,8 @@ class Simulation {
   /// Step 1 (the neighbour lists) and steps 3-4 with the clock (controllers if asked, walls).
   void begin_step();
   void end_step(bool controllers);
+  /// One step (step() without bringing p_ up to date).
+  void step_once();
   void finish_band(std::size_t band, BandSums& s);
   /// Sets cuts_ for this pass: thread t sweeps bands [cuts_[t], cuts_[t + 1]).
   void split_bands(std::int64_t nbands, int threads);
@@ -231,7 +241,7 @@ class Simulation {
 
   EngineParams params_;
   ContactConstants bb_, bw_;
-  Particles p_;
+  mutable Particles p_;  ///< the particles' arrays (see particles(); theta is stepped in place)
   std::vector<Wall> walls_;
   PairContacts pairs_;
   WallContacts wcon_;
@@ -275,12 +285,24 @@ class Simulation {
   /// total contact force and torque; each band is cleared before the next pass adds to it.
   AlignedInt64 fsum_;
   FixedPoint fixed_;
-  /// The contact loop's copy of the particle state, one cache line per particle:
-  /// (x, y, r, 0, v_x, v_y, omega, 0). Written by the integration after each update, and whole
-  /// (pack_records) after a reordering or any mutable access to the particles.
+  /// The particle state the engine steps, one cache line per particle:
+  /// (x, y, r, 1/m, v_x, v_y, omega, 1/I) (integrator.hpp). Read by the contact loops, updated
+  /// in place by the integration; packed from p_ after a reordering or a mutable access to the
+  /// particles, unpacked into p_ by sync_view.
   AlignedDoubles rec_;
   bool records_stale_ = true;
   void pack_records();
+  /// p_'s positions, velocities and net forces from the records and accumulators, if a pass has
+  /// changed them since (view_stale_).
+  void sync_view() const;
+  mutable bool view_stale_ = false;
+  bool forces_valid_ = false;  ///< fsum_ holds the last pass's forces (else p_.fx etc. are kept)
+  IntegrateData integrate_data();
+  /// Centres and radii as the searches read them: the records (packed first if stale).
+  DiskView record_view();
+  PairCandidates cand_;                          ///< the last search's candidates (memory kept)
+  SearchScratch search_;                         ///< the grid search's memory
+  std::vector<std::int32_t> wall_cp_, wall_cw_;  ///< wall candidates (memory kept)
   std::vector<double> vx_old_, vy_old_, w_old_;  ///< velocities before the update (dashpots)
   bool timers_on_ = false;
   std::array<double, 5> timers_{};

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "aligned.hpp"
+#include "integrator.hpp"
 #include "pair_kernel.hpp"
 
 namespace gs {
@@ -23,7 +24,7 @@ struct Scene {
   std::vector<std::int32_t> ci, cj;
   std::vector<double> fs, moment, fn, rbar, inv_rbar2;
   AlignedInt64 acc;    // fixed point, 4 per particle
-  AlignedDoubles rec;  // (x, y, r, 0, vx, vy, w, 0) per particle, as the engine packs them
+  AlignedDoubles rec;  // (x, y, r, 1/m, vx, vy, w, 1/I) per particle, as the engine keeps them
 };
 
 Scene random_scene(std::size_t n, std::size_t contacts, unsigned seed) {
@@ -84,17 +85,10 @@ PairKernelData bind(Scene& s, bool rolling) {
   d.fn = s.fn.data();
   d.rbar = s.rbar.data();
   d.inv_rbar2 = s.inv_rbar2.data();
-  d.x = s.x.data();
-  d.y = s.y.data();
-  d.vx = s.vx.data();
-  d.vy = s.vy.data();
-  d.w = s.w.data();
-  d.r = s.r.data();
-  d.inv_m = s.inv_m.data();
   d.acc = s.acc.data();
   s.rec.assign(8 * s.x.size(), 0.0);
   for (std::size_t q = 0; q < s.x.size(); ++q) {
-    const double row[8] = {s.x[q], s.y[q], s.r[q], 0.0, s.vx[q], s.vy[q], s.w[q], 0.0};
+    const double row[8] = {s.x[q], s.y[q], s.r[q], s.inv_m[q], s.vx[q], s.vy[q], s.w[q], 0.5};
     std::copy(row, row + 8, s.rec.begin() + static_cast<std::ptrdiff_t>(8 * q));
   }
   d.rec = s.rec.data();
@@ -159,22 +153,38 @@ TEST(PairKernel, SimdGivesTheScalarBitsOnRandomContacts) {
 }
 
 TEST(PairKernel, RecordsHoldEachParticlesStateInOneCacheLine) {
-  // Every field of every record, for ranges that start on a multiple of 8 and end anywhere (the
-  // vector transpose and the scalar tail), and nothing outside the range touched.
+  // Every field of every record, and nothing outside the range touched; unpacking gives the
+  // particles back.
   const Scene s = random_scene(64, 40, 3);
+  Particles p;
+  for (std::size_t q = 0; q < 64; ++q)
+    p.push_back(s.x[q], s.y[q], s.r[q], s.vx[q], s.vy[q], s.w[q]);
+  for (std::size_t q = 0; q < 64; ++q) {
+    p.inv_m[q] = s.inv_m[q];
+    p.inv_i[q] = 2.0 * s.inv_m[q] / (s.r[q] * s.r[q]);
+  }
   for (const std::int64_t hi : {8, 13, 16, 31, 64}) {
     AlignedDoubles rec(8 * 64, -1.0);
-    pack_particle_records(rec.data(), s.x.data(), s.y.data(), s.r.data(), s.vx.data(), s.vy.data(),
-                          s.w.data(), 8, hi);
+    pack_particle_records(rec.data(), p, 5, hi);
     for (std::int64_t q = 0; q < 64; ++q) {
       const double* row = rec.data() + 8 * q;
-      if (q < 8 || q >= hi) {
+      if (q < 5 || q >= hi) {
         for (int c = 0; c < 8; ++c) ASSERT_EQ(row[c], -1.0) << "record " << q << " written";
         continue;
       }
-      const double want[8] = {s.x[q], s.y[q], s.r[q], 0.0, s.vx[q], s.vy[q], s.w[q], 0.0};
+      const double want[8] = {p.x[q],  p.y[q],  p.r[q], p.inv_m[q],
+                              p.vx[q], p.vy[q], p.w[q], p.inv_i[q]};
       for (int c = 0; c < 8; ++c)
         ASSERT_TRUE(same_bits(row[c], want[c])) << "record " << q << " field " << c;
+    }
+    Particles back = p;
+    for (auto* v : {&back.x, &back.y, &back.vx, &back.vy, &back.w}) v->assign(64, 0.0);
+    unpack_particle_records(rec.data(), back, 5, hi);
+    for (std::int64_t q = 5; q < hi; ++q) {
+      ASSERT_TRUE(same_bits(back.x[q], p.x[q]) && same_bits(back.y[q], p.y[q]) &&
+                  same_bits(back.vx[q], p.vx[q]) && same_bits(back.vy[q], p.vy[q]) &&
+                  same_bits(back.w[q], p.w[q]))
+          << q;
     }
   }
 }
@@ -320,6 +330,73 @@ TEST(PairKernel, SpilledParticlesAreWrittenElsewhere) {
       }
     }
     EXPECT_GT(moved, 100u) << simd;
+  }
+}
+
+}  // namespace
+}  // namespace gs
+
+namespace gs {
+namespace {
+
+TEST(Integrator, SimdGivesTheScalarBits) {
+  // Random records and accumulators, with and without gravity, moving and at rest (signs of the
+  // velocities, zero velocities: the damping's sign function), ranges starting anywhere.
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const std::int64_t n = 203;
+  AlignedDoubles rec(8 * n);
+  AlignedInt64 acc(4 * n);
+  std::vector<double> theta(n), xr(n), yr(n);
+  for (std::int64_t q = 0; q < n; ++q) {
+    const double r = 1e-4 * (1.5 + u(rng));
+    const double m = 2670.0 * 3.141592653589793 * r * r;
+    const double v = q % 5 == 0 ? 0.0 : 0.01;  // some at rest
+    const double row[8] = {0.01 * u(rng),      0.01 * u(rng),    r, 1.0 / m, v * u(rng), v * u(rng),
+                           100.0 * v * u(rng), 2.0 / (m * r * r)};
+    std::copy(row, row + 8, rec.begin() + 8 * q);
+    for (int c = 0; c < 3; ++c) acc[4 * q + c] = static_cast<std::int64_t>(1e15 * u(rng));
+    theta[q] = u(rng);
+    xr[q] = row[0] + 1e-6 * u(rng);
+    yr[q] = row[1] + 1e-6 * u(rng);
+  }
+  for (const bool gravity : {false, true}) {
+    for (const std::int64_t lo : {0, 3, 8}) {
+      for (const std::int64_t hi : {lo + 1, lo + 8, lo + 15, n}) {
+        AlignedDoubles ra = rec, rb = rec;
+        std::vector<double> ta = theta, tb = theta;
+        IntegrateData d;
+        d.acc = acc.data();
+        d.x_ref = xr.data();
+        d.y_ref = yr.data();
+        d.q_force = 0x1p-40;
+        d.q_torque = 0x1p-52;
+        d.dt = 1.7e-7;
+        d.alpha = 0.7;
+        d.g = gravity ? Vec2{0.3, -9.81} : Vec2{};
+        d.grav_density = 2670.0 * 3.141592653589793;
+        std::vector<double> da(n), ga(n), db(n), gb(n);
+        double ma = 0.0, mb = 0.0;
+        IntegrateData a = d, b = d;
+        a.rec = ra.data();
+        a.theta = ta.data();
+        b.rec = rb.data();
+        b.theta = tb.data();
+        integrate_scalar(a, lo, hi, da.data(), ga.data(), ma);
+        integrate_simd(b, lo, hi, db.data(), gb.data(), mb);
+        ASSERT_TRUE(same_bits(ra, rb)) << lo << " " << hi;
+        ASSERT_TRUE(same_bits(ta, tb));
+        ASSERT_TRUE(std::memcmp(da.data(), db.data(), sizeof(double) * (hi - lo)) == 0);
+        ASSERT_TRUE(std::memcmp(ga.data(), gb.data(), sizeof(double) * (hi - lo)) == 0);
+        ASSERT_TRUE(same_bits(ma, mb));
+        ASSERT_GT(ma, 0.0);
+        // Only the range moved.
+        for (std::int64_t q = 0; q < n; ++q) {
+          const bool in = q >= lo && q < hi;
+          ASSERT_EQ(ra[8 * q] != rec[8 * q], in) << q;
+        }
+      }
+    }
   }
 }
 

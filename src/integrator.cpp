@@ -1,0 +1,198 @@
+#include "integrator.hpp"
+
+#include <cmath>
+
+#if defined(__AVX512F__) && defined(__AVX512DQ__)
+#define GRANSHEAR_INTEGRATE_AVX512 1
+#include <immintrin.h>
+// GCC 12's intrinsics fill unused lanes from _mm512_undefined_pd(), which its own
+// -Wmaybe-uninitialized then reports at every call.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
+namespace gs {
+namespace {
+
+/// sign(v) in {-1, 0, 1}, without branches.
+inline double sgn(double v) {
+  return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0);
+}
+
+}  // namespace
+
+void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
+                      double* e_grav, double& d2max) {
+  const double dt = d.dt, alpha = d.alpha;
+  const Vec2 g = d.g;
+  const bool gravity = g.x != 0.0 || g.y != 0.0;
+  double m2 = d2max;
+  for (std::int64_t q = lo; q < hi; ++q) {
+    double* __restrict rc = d.rec + kRecordSize * q;
+    // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
+    const double r = rc[kRecR];
+    const double mg = gravity ? d.grav_density * r * r : 0.0;
+    const double gx = mg * g.x, gy = mg * g.y;
+    // Contact forces: the exact fixed-point sums of the pair and wall contacts.
+    const double fxq = static_cast<double>(d.acc[4 * q]) * d.q_force + gx;
+    const double fyq = static_cast<double>(d.acc[4 * q + 1]) * d.q_force + gy;
+    const double tqq = static_cast<double>(d.acc[4 * q + 2]) * d.q_torque;
+    const double vx0 = rc[kRecVx], vy0 = rc[kRecVy], w0 = rc[kRecW];
+    const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
+    const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
+    const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
+    const double vx1 = vx0 + (fxq + dfx) * rc[kRecInvM] * dt;
+    const double vy1 = vy0 + (fyq + dfy) * rc[kRecInvM] * dt;
+    const double w1 = w0 + (tqq + dtq) * rc[kRecInvI] * dt;
+    const double x1 = rc[kRecX] + vx1 * dt, y1 = rc[kRecY] + vy1 * dt;
+    rc[kRecX] = x1;
+    rc[kRecY] = y1;
+    rc[kRecVx] = vx1;
+    rc[kRecVy] = vy1;
+    rc[kRecW] = w1;
+    d.theta[q] += w1 * dt;
+    // Work of the damping and gravity forces over the step with the mean velocity, which
+    // makes the kinetic-energy balance of the centred scheme exact.
+    e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
+    e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
+    const double ddx = x1 - d.x_ref[q], ddy = y1 - d.y_ref[q];
+    const double dd = ddx * ddx + ddy * ddy;
+    m2 = m2 > dd ? m2 : dd;
+  }
+  d2max = m2;
+}
+
+#ifdef GRANSHEAR_INTEGRATE_AVX512
+
+namespace {
+
+/// Transposes the 8 x 8 matrix of doubles in r (row k: r[k]); its own inverse.
+inline void transpose8(__m512d r[8]) {
+  __m512d t[8], u[8];
+  for (int k = 0; k < 4; ++k) {
+    t[2 * k] = _mm512_unpacklo_pd(r[2 * k], r[2 * k + 1]);
+    t[2 * k + 1] = _mm512_unpackhi_pd(r[2 * k], r[2 * k + 1]);
+  }
+  // 0x88 takes 128-bit blocks 0, 2 of each operand, 0xDD blocks 1, 3.
+  for (int h = 0; h < 2; ++h) {
+    const int b = 4 * h;
+    u[b] = _mm512_shuffle_f64x2(t[b], t[b + 2], 0x88);
+    u[b + 1] = _mm512_shuffle_f64x2(t[b], t[b + 2], 0xDD);
+    u[b + 2] = _mm512_shuffle_f64x2(t[b + 1], t[b + 3], 0x88);
+    u[b + 3] = _mm512_shuffle_f64x2(t[b + 1], t[b + 3], 0xDD);
+  }
+  // Columns 0, 4 from u0, u4; 2, 6 from u1, u5; 1, 5 from u2, u6; 3, 7 from u3, u7.
+  r[0] = _mm512_shuffle_f64x2(u[0], u[4], 0x88);
+  r[4] = _mm512_shuffle_f64x2(u[0], u[4], 0xDD);
+  r[2] = _mm512_shuffle_f64x2(u[1], u[5], 0x88);
+  r[6] = _mm512_shuffle_f64x2(u[1], u[5], 0xDD);
+  r[1] = _mm512_shuffle_f64x2(u[2], u[6], 0x88);
+  r[5] = _mm512_shuffle_f64x2(u[2], u[6], 0xDD);
+  r[3] = _mm512_shuffle_f64x2(u[3], u[7], 0x88);
+  r[7] = _mm512_shuffle_f64x2(u[3], u[7], 0xDD);
+}
+
+/// sign(v) in {-1, 0, 1} per lane (NaN: 0, as in the scalar sgn).
+inline __m512d sgn8(__m512d v) {
+  const __m512d zero = _mm512_setzero_pd();
+  const __mmask8 pos = _mm512_cmp_pd_mask(v, zero, _CMP_GT_OQ);
+  const __mmask8 neg = _mm512_cmp_pd_mask(v, zero, _CMP_LT_OQ);
+  return _mm512_sub_pd(_mm512_maskz_mov_pd(pos, _mm512_set1_pd(1.0)),
+                       _mm512_maskz_mov_pd(neg, _mm512_set1_pd(1.0)));
+}
+
+inline __m512d abs8(__m512d v) {
+  return _mm512_andnot_pd(_mm512_set1_pd(-0.0), v);
+}
+
+}  // namespace
+
+void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
+                    double* e_grav, double& d2max) {
+  const Vec2 g = d.g;
+  const bool gravity = g.x != 0.0 || g.y != 0.0;
+  const __m512d dt = _mm512_set1_pd(d.dt), half = _mm512_set1_pd(0.5);
+  const __m512d neg_alpha = _mm512_set1_pd(-d.alpha);
+  const __m512d sign = _mm512_set1_pd(-0.0);
+  const __m512d qf = _mm512_set1_pd(d.q_force), qt = _mm512_set1_pd(d.q_torque);
+  const __m512d gxv = _mm512_set1_pd(g.x), gyv = _mm512_set1_pd(g.y);
+  const __m512d gd = _mm512_set1_pd(d.grav_density);
+  // Accumulator rows of two particles per register: (F_x, F_y, T, 0 | F_x, F_y, T, 0).
+  const __m512i pick_f = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13);  // F_x 0-3, F_y 0-3
+  const __m512i pick_t = _mm512_setr_epi64(2, 6, 10, 14, 2, 6, 10, 14);
+  __m512d m2 = _mm512_set1_pd(d2max);
+  std::int64_t q = lo;
+  for (; q + 8 <= hi; q += 8) {
+    double* rc = d.rec + kRecordSize * q;
+    __m512d r[8];
+    for (int k = 0; k < 8; ++k) r[k] = _mm512_load_pd(rc + kRecordSize * k);
+    transpose8(r);  // r[field]: that field of the eight particles
+    const std::int64_t* a = d.acc + 4 * q;
+    const __m512i a0 = _mm512_loadu_si512(a), a1 = _mm512_loadu_si512(a + 8);
+    const __m512i a2 = _mm512_loadu_si512(a + 16), a3 = _mm512_loadu_si512(a + 24);
+    const __m512i f_lo = _mm512_permutex2var_epi64(a0, pick_f, a1);  // particles 0-3
+    const __m512i f_hi = _mm512_permutex2var_epi64(a2, pick_f, a3);  // particles 4-7
+    const __m512i t_lo = _mm512_permutex2var_epi64(a0, pick_t, a1);
+    const __m512i t_hi = _mm512_permutex2var_epi64(a2, pick_t, a3);
+    // 128-bit blocks: 0x44 takes blocks 0, 1 of each operand, 0xEE blocks 2, 3.
+    const __m512d ifx = _mm512_cvtepi64_pd(_mm512_shuffle_i64x2(f_lo, f_hi, 0x44));
+    const __m512d ify = _mm512_cvtepi64_pd(_mm512_shuffle_i64x2(f_lo, f_hi, 0xEE));
+    const __m512d itq = _mm512_cvtepi64_pd(_mm512_shuffle_i64x2(t_lo, t_hi, 0x44));
+    __m512d gx = _mm512_setzero_pd(), gy = _mm512_setzero_pd();
+    if (gravity) {
+      const __m512d mg = _mm512_mul_pd(_mm512_mul_pd(gd, r[kRecR]), r[kRecR]);
+      gx = _mm512_mul_pd(mg, gxv);
+      gy = _mm512_mul_pd(mg, gyv);
+    }
+    const __m512d fxq = _mm512_add_pd(_mm512_mul_pd(ifx, qf), gx);
+    const __m512d fyq = _mm512_add_pd(_mm512_mul_pd(ify, qf), gy);
+    const __m512d tqq = _mm512_mul_pd(itq, qt);
+    const __m512d vx0 = r[kRecVx], vy0 = r[kRecVy], w0 = r[kRecW];
+    const __m512d dfx = _mm512_mul_pd(_mm512_mul_pd(neg_alpha, abs8(fxq)), sgn8(vx0));
+    const __m512d dfy = _mm512_mul_pd(_mm512_mul_pd(neg_alpha, abs8(fyq)), sgn8(vy0));
+    const __m512d dtq = _mm512_mul_pd(_mm512_mul_pd(neg_alpha, abs8(tqq)), sgn8(w0));
+    const __m512d vx1 =
+        _mm512_add_pd(vx0, _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(fxq, dfx), r[kRecInvM]), dt));
+    const __m512d vy1 =
+        _mm512_add_pd(vy0, _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(fyq, dfy), r[kRecInvM]), dt));
+    const __m512d w1 =
+        _mm512_add_pd(w0, _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(tqq, dtq), r[kRecInvI]), dt));
+    const __m512d x1 = _mm512_add_pd(r[kRecX], _mm512_mul_pd(vx1, dt));
+    const __m512d y1 = _mm512_add_pd(r[kRecY], _mm512_mul_pd(vy1, dt));
+    const __m512d th = _mm512_loadu_pd(d.theta + q);
+    _mm512_storeu_pd(d.theta + q, _mm512_add_pd(th, _mm512_mul_pd(w1, dt)));
+    const __m512d sx = _mm512_add_pd(vx0, vx1), sy = _mm512_add_pd(vy0, vy1);
+    const __m512d sw = _mm512_add_pd(w0, w1);
+    const __m512d work = _mm512_add_pd(
+        _mm512_add_pd(_mm512_mul_pd(dfx, sx), _mm512_mul_pd(dfy, sy)), _mm512_mul_pd(dtq, sw));
+    _mm512_storeu_pd(e_damp + (q - lo),
+                     _mm512_mul_pd(_mm512_mul_pd(_mm512_xor_pd(work, sign), half), dt));
+    const __m512d gwork = _mm512_add_pd(_mm512_mul_pd(gx, sx), _mm512_mul_pd(gy, sy));
+    _mm512_storeu_pd(e_grav + (q - lo), _mm512_mul_pd(_mm512_mul_pd(gwork, half), dt));
+    const __m512d ddx = _mm512_sub_pd(x1, _mm512_loadu_pd(d.x_ref + q));
+    const __m512d ddy = _mm512_sub_pd(y1, _mm512_loadu_pd(d.y_ref + q));
+    const __m512d dd = _mm512_add_pd(_mm512_mul_pd(ddx, ddx), _mm512_mul_pd(ddy, ddy));
+    m2 = _mm512_max_pd(dd, m2);  // max(m2, dd) as the scalar's m2 > dd ? m2 : dd for non-NaN
+    r[kRecX] = x1;
+    r[kRecY] = y1;
+    r[kRecVx] = vx1;
+    r[kRecVy] = vy1;
+    r[kRecW] = w1;
+    transpose8(r);
+    for (int k = 0; k < 8; ++k) _mm512_store_pd(rc + kRecordSize * k, r[k]);
+  }
+  alignas(64) double lanes[8];
+  _mm512_store_pd(lanes, m2);
+  for (const double v : lanes) d2max = d2max > v ? d2max : v;
+  integrate_scalar(d, q, hi, e_damp + (q - lo), e_grav + (q - lo), d2max);
+}
+
+#else
+
+void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
+                    double* e_grav, double& d2max) {
+  integrate_scalar(d, lo, hi, e_damp, e_grav, d2max);
+}
+
+#endif
+
+}  // namespace gs

@@ -1,0 +1,57 @@
+#pragma once
+// The update of the particles (SPEC section 3): the contact forces from the fixed-point
+// accumulators, gravity, local damping, and PFC's centred scheme, on the engine's particle
+// records.
+//
+// The records are the engine's primary copy of the state the contact loop reads, one cache line
+// per particle: (x, y, r, 1/m, v_x, v_y, omega, 1/I). The integration reads and rewrites them in
+// place (no second copy of the state to keep in step). Two implementations give the same bits: a
+// scalar loop and an AVX-512 one (eight particles per instruction, the records transposed in
+// registers); both evaluate the same operations in the same order (no FMA: the build disables
+// contraction).
+#include <cstdint>
+
+#include "vec2.hpp"
+
+namespace gs {
+
+/// Record fields (8 doubles per particle, the record 64-byte aligned).
+enum RecordField : int { kRecX = 0, kRecY, kRecR, kRecInvM, kRecVx, kRecVy, kRecW, kRecInvI };
+constexpr int kRecordSize = 8;
+
+struct IntegrateData {
+  double* rec = nullptr;              ///< particle records (see above)
+  double* theta = nullptr;            ///< accumulated rotation [rad]
+  const std::int64_t* acc = nullptr;  ///< (F_x, F_y, T, 0) per particle, fixed point
+  const double* x_ref = nullptr;      ///< positions at the last neighbour build [m]
+  const double* y_ref = nullptr;
+  double q_force = 0.0;       ///< force quantum [N/m]
+  double q_torque = 0.0;      ///< torque quantum [N m/m]
+  double dt = 0.0;            ///< time step [s]
+  double alpha = 0.0;         ///< local damping coefficient [-]
+  Vec2 g{};                   ///< gravity [m/s^2]
+  double grav_density = 0.0;  ///< gravitational mass / R^2: rho pi [kg/m^3]
+};
+
+/// Updates particles [lo, hi) (any lo): velocities, positions, rotation, in the records. Writes
+/// per particle q the damping work e_damp[q - lo] and gravity work e_grav[q - lo] over the step
+/// [J/m] (gravity work 0 without gravity), and raises d2max to the largest squared displacement
+/// from (x_ref, y_ref) [m^2].
+void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
+                      double* e_grav, double& d2max);
+/// AVX-512 implementation (the scalar one where unavailable).
+void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
+                    double* e_grav, double& d2max);
+
+/// The net force and torque of particle q as the integration sees it: the accumulators and
+/// gravity (F_x, F_y [N/m], T [N m/m]).
+inline void net_force(const IntegrateData& d, std::int64_t q, double& fx, double& fy, double& t) {
+  const double r = d.rec[kRecordSize * q + kRecR];
+  const bool gravity = d.g.x != 0.0 || d.g.y != 0.0;
+  const double mg = gravity ? d.grav_density * r * r : 0.0;
+  fx = static_cast<double>(d.acc[4 * q]) * d.q_force + mg * d.g.x;
+  fy = static_cast<double>(d.acc[4 * q + 1]) * d.q_force + mg * d.g.y;
+  t = static_cast<double>(d.acc[4 * q + 2]) * d.q_torque;
+}
+
+}  // namespace gs
