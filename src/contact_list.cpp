@@ -1,6 +1,7 @@
 #include "contact_list.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <stdexcept>
 
@@ -61,13 +62,55 @@ bool PairContacts::merge_history(std::size_t o_lo, std::size_t o_hi, std::int32_
   return true;
 }
 
+void PairContacts::sort_open_parts(std::size_t num_particles) {
+  const auto n = static_cast<std::int64_t>(num_particles);
+  const auto bb = static_cast<std::int64_t>(gap_band);
+  const std::int64_t nbands = (n + bb - 1) / bb;
+#pragma omp parallel if (i.size() > 4096)
+  {
+    std::vector<std::pair<std::int64_t, std::int32_t>> keys;
+    std::vector<std::int32_t> ti, tj;
+    std::vector<double> tf, tm, tn;
+#pragma omp for schedule(static)
+    for (std::int64_t b = 0; b < nbands; ++b) {
+      const auto lo = static_cast<std::size_t>(open_begin[b]);
+      const auto hi = static_cast<std::size_t>(i_start[std::min(n, (b + 1) * bb)]);
+      keys.clear();
+      for (std::size_t k = lo; k < hi; ++k)
+        keys.push_back({pair_key(i[k], j[k]), static_cast<std::int32_t>(k)});
+      std::sort(keys.begin(), keys.end());
+      ti.clear();
+      tj.clear();
+      tf.clear();
+      tm.clear();
+      tn.clear();
+      for (const auto& [key, k] : keys) {
+        ti.push_back(i[k]);
+        tj.push_back(j[k]);
+        tf.push_back(fs[k]);
+        tm.push_back(moment[k]);
+        tn.push_back(fn[k]);
+      }
+      std::copy(ti.begin(), ti.end(), i.begin() + static_cast<std::ptrdiff_t>(lo));
+      std::copy(tj.begin(), tj.end(), j.begin() + static_cast<std::ptrdiff_t>(lo));
+      std::copy(tf.begin(), tf.end(), fs.begin() + static_cast<std::ptrdiff_t>(lo));
+      std::copy(tm.begin(), tm.end(), moment.begin() + static_cast<std::ptrdiff_t>(lo));
+      std::copy(tn.begin(), tn.end(), fn.begin() + static_cast<std::ptrdiff_t>(lo));
+    }
+  }
+  gap_band = 0;  // rbar and inv_rbar2 no longer follow the pairs: the merge does not read them
+}
+
 void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles,
-                           std::size_t old_band, std::size_t band, const std::vector<double>& r) {
+                           std::size_t old_band, std::size_t band, const std::vector<double>& r,
+                           const DiskView* pos) {
   const std::size_t m = cand.i.size();
   const auto n = static_cast<std::int64_t>(num_particles);
   if (i.empty() || i_start.size() != num_particles + 1 ||
       i_start.back() != static_cast<std::int32_t>(i.size()))
     restore_order(num_particles);  // lists set directly, or none yet: the (i, j) order, indexed
+  else if (gap_band > 0)
+    sort_open_parts(num_particles);
   // The candidates of particles [p, ...) begin at first_cand(p) (cand is sorted by i).
   const auto first_cand = [&](std::int64_t q) {
     return static_cast<std::size_t>(
@@ -87,10 +130,15 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   const std::int64_t nbands = (n + bb - 1) / bb;
   std::vector<std::int32_t>&ni = spare_.i, &nj = spare_.j, &nstart = spare_.i_start;
   std::vector<double>&nfs = spare_.fs, &nmom = spare_.moment, &nfn = spare_.fn;
-  std::vector<double>&nrbar = spare_.rbar, &ninv = spare_.inv_rbar2;
+  std::vector<double>&nrbar = spare_.rbar, &ninv = spare_.inv_rbar2, &ngap = spare_.gap;
+  std::vector<std::int32_t>& nopen = spare_.open_begin;
   for (auto* v : {&ni, &nj}) v->resize(m);
   nstart.resize(num_particles + 1);
   for (auto* v : {&nfs, &nmom, &nfn, &nrbar, &ninv}) v->resize(m);
+  if (pos) {
+    ngap.resize(m);
+    nopen.resize(static_cast<std::size_t>(nbands));
+  }
   bool ok = true;
 #pragma omp parallel if (m > 4096)
   {
@@ -114,37 +162,82 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
       throw std::logic_error(
           "contact list: a pair twice, or a particle index out of range (corrupt checkpoint?)");
   }
-#pragma omp parallel for schedule(static) if (m > 4096)
-  for (std::int64_t b = 0; b < nbands; ++b) {
-    // Within each new band, the contacts that touched in the last step first, then the open
-    // ones, each part in (i, j) order (the band's range of contacts is that of its particles);
-    // the rolling radii with them.
-    const std::int64_t p_lo = b * bb, p_hi = std::min(n, p_lo + bb);
-    const std::size_t k_lo = first_cand(p_lo), k_hi = first_cand(p_hi);
-    std::size_t touching = 0;
-    for (std::size_t k = k_lo; k < k_hi; ++k) touching += hfn[k] > 0.0 ? 1 : 0;
-    std::size_t at_t = k_lo, at_o = k_lo + touching;
-    for (std::size_t k = k_lo; k < k_hi; ++k) {
-      const std::size_t t = hfn[k] > 0.0 ? 1 : 0;  // without a branch: t is close to random
-      const std::size_t q = t ? at_t : at_o;
-      at_t += t;
-      at_o += 1 - t;
-      ni[q] = cand.i[k];
-      nj[q] = cand.j[k];
-      nfs[q] = hfs[k];
-      nmom[q] = hmom[k];
-      nfn[q] = hfn[k];
-    }
-    // The divisions in a loop of their own, which overlaps them.
-    for (std::size_t q = k_lo; q < k_hi; ++q) {
-      rolling_radius(r[ni[q]], r[nj[q]], nrbar[q], ninv[q]);
-    }
-    // The band index: contacts with i == p begin where those of p - 1 end (counted in
-    // candidate order; the band's boundaries are kept by the partition).
-    std::size_t k = k_lo;
-    for (std::int64_t q = p_lo; q < p_hi; ++q) {
-      nstart[q] = static_cast<std::int32_t>(k);
-      while (k < k_hi && cand.i[k] == q) ++k;
+#pragma omp parallel if (m > 4096)
+  {
+    std::vector<std::pair<double, std::int32_t>> by_gap;  // (gap, position) of an open part
+    std::vector<std::int32_t> ti, tj;
+    std::vector<double> tf, tm, tn, tg;
+#pragma omp for schedule(static)
+    for (std::int64_t b = 0; b < nbands; ++b) {
+      // Within each new band, the contacts that touched in the last step first, then the open
+      // ones, each part in (i, j) order (the band's range of contacts is that of its particles);
+      // the rolling radii with them.
+      const std::int64_t p_lo = b * bb, p_hi = std::min(n, p_lo + bb);
+      const std::size_t k_lo = first_cand(p_lo), k_hi = first_cand(p_hi);
+      std::size_t touching = 0;
+      for (std::size_t k = k_lo; k < k_hi; ++k) touching += hfn[k] > 0.0 ? 1 : 0;
+      std::size_t at_t = k_lo, at_o = k_lo + touching;
+      for (std::size_t k = k_lo; k < k_hi; ++k) {
+        const std::size_t t = hfn[k] > 0.0 ? 1 : 0;  // without a branch: t is close to random
+        const std::size_t q = t ? at_t : at_o;
+        at_t += t;
+        at_o += 1 - t;
+        ni[q] = cand.i[k];
+        nj[q] = cand.j[k];
+        nfs[q] = hfs[k];
+        nmom[q] = hmom[k];
+        nfn[q] = hfn[k];
+      }
+      // The divisions in a loop of their own, which overlaps them.
+      for (std::size_t q = k_lo; q < k_hi; ++q) {
+        rolling_radius(r[ni[q]], r[nj[q]], nrbar[q], ninv[q]);
+      }
+      // The band index: contacts with i == p begin where those of p - 1 end (counted in
+      // candidate order; the band's boundaries are kept by the partition).
+      std::size_t k = k_lo;
+      for (std::int64_t q = p_lo; q < p_hi; ++q) {
+        nstart[q] = static_cast<std::int32_t>(k);
+        while (k < k_hi && cand.i[k] == q) ++k;
+      }
+      if (pos) {
+        // The open part by gap |d| - R_i - R_j, smallest first.
+        const std::size_t o_lo = k_lo + touching;
+        nopen[b] = static_cast<std::int32_t>(o_lo);
+        by_gap.clear();
+        const std::size_t st = pos->stride;
+        for (std::size_t q = o_lo; q < k_hi; ++q) {
+          const std::size_t a = static_cast<std::size_t>(ni[q]) * st;
+          const std::size_t c = static_cast<std::size_t>(nj[q]) * st;
+          const double dx = pos->x[c] - pos->x[a], dy = pos->y[c] - pos->y[a];
+          by_gap.push_back({std::sqrt(dx * dx + dy * dy) - (pos->r[a] + pos->r[c]),
+                            static_cast<std::int32_t>(q)});
+        }
+        std::sort(by_gap.begin(), by_gap.end());
+        ti.clear();
+        tj.clear();
+        tf.clear();
+        tm.clear();
+        tn.clear();
+        tg.clear();
+        for (const auto& [g, q] : by_gap) {
+          ti.push_back(ni[q]);
+          tj.push_back(nj[q]);
+          tf.push_back(nfs[q]);
+          tm.push_back(nmom[q]);
+          tn.push_back(nfn[q]);
+          tg.push_back(g);
+        }
+        const auto at = static_cast<std::ptrdiff_t>(o_lo);
+        std::copy(ti.begin(), ti.end(), ni.begin() + at);
+        std::copy(tj.begin(), tj.end(), nj.begin() + at);
+        std::copy(tf.begin(), tf.end(), nfs.begin() + at);
+        std::copy(tm.begin(), tm.end(), nmom.begin() + at);
+        std::copy(tn.begin(), tn.end(), nfn.begin() + at);
+        std::copy(tg.begin(), tg.end(), ngap.begin() + at);
+        // The rolling radii of the moved pairs.
+        for (std::size_t q = o_lo; q < k_hi; ++q)
+          rolling_radius(r[ni[q]], r[nj[q]], nrbar[q], ninv[q]);
+      }
     }
   }
   nstart[num_particles] = static_cast<std::int32_t>(m);
@@ -156,6 +249,11 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   rbar.swap(nrbar);
   inv_rbar2.swap(ninv);
   i_start.swap(nstart);
+  if (pos) {
+    gap.swap(ngap);
+    open_begin.swap(nopen);
+  }
+  gap_band = pos ? static_cast<std::size_t>(bb) : 0;
 }
 
 void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles) {
@@ -176,6 +274,7 @@ void PairContacts::remap(const std::vector<std::int32_t>& old_to_new, std::size_
 }
 
 void PairContacts::restore_order(std::size_t num_particles) {
+  gap_band = 0;
   const std::size_t m = i.size();
   // Counting sort by i, then the few contacts of each i by j.
   std::vector<std::int32_t> start(num_particles + 1, 0);

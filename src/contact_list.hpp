@@ -2,14 +2,19 @@
 // Candidate contacts and their history, in structure-of-arrays form.
 //
 // Ball-ball pairs (i < j) are grouped by bands of consecutive particles i; within a band, the
-// pairs that touched at the last rebuild come first, then the others, each part sorted by (i, j).
+// pairs that touched at the last rebuild come first, sorted by (i, j), then the open ones, sorted
+// by their gap |d| - R_i - R_j at the rebuild when the positions were given (else by (i, j)).
 // So
-//  - the history of a pair is carried over a rebuild by merging each band's two sorted runs with
-//    the new candidates (bands in parallel),
+//  - the history of a pair is carried over a rebuild by merging each band's sorted runs with the
+//    new candidates (bands in parallel; a band's open part is put back in (i, j) order first),
 //  - the contacts of a band of particles form one contiguous range
 //    [i_start[p_lo], i_start[p_hi]), which lets the engine hand out contacts by bands (see
 //    simulation.hpp). After remap or restore_order the list is in (i, j) order and i_start
-//    bounds every particle's contacts.
+//    bounds every particle's contacts;
+//  - an open pair whose gap at the rebuild exceeds twice the largest particle displacement since
+//    cannot touch yet: its zero history and force need no evaluation, and those pairs are a
+//    band's last ones (active_end).
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -27,6 +32,11 @@ struct PairContacts {
   std::vector<double> inv_rbar2;      ///< 1 / rbar^2 [1/m^2]
   std::vector<std::int32_t> i_start;  ///< contacts with i in [p, q): [i_start[p], i_start[q]) for
                                       ///< p, q on band boundaries
+  /// With the gap layout (gap_band > 0): per band of gap_band particles, its first open pair;
+  /// per pair of an open part, its gap at the rebuild [m] (ascending within the part).
+  std::vector<std::int32_t> open_begin;
+  std::vector<double> gap;
+  std::size_t gap_band = 0;
 
   std::size_t size() const { return i.size(); }
 
@@ -35,14 +45,29 @@ struct PairContacts {
   /// the contacts that touched in the last step (fn > 0) first, then the open ones, each part in
   /// (i, j) order (the vector loop then skips groups of open contacts early); rbar, inv_rbar2
   /// and i_start with them. `old_band` is the band size of the current layout (0: unknown).
+  /// With `pos` (the particles' centres and radii now), each band's open part is sorted by gap
+  /// (see the top of this file).
   void rebuild(const PairCandidates& cand, std::size_t num_particles, std::size_t old_band,
-               std::size_t band, const std::vector<double>& r);
+               std::size_t band, const std::vector<double>& r, const DiskView* pos = nullptr);
+
+  /// The end of band b's pairs that may touch after every particle moved by at most reach / 2
+  /// since the rebuild [m]: the others (open, gap > reach) need no evaluation. The band's end
+  /// `hi` without the gap layout.
+  std::int32_t active_end(std::size_t b, std::int32_t hi, double reach) const {
+    if (gap_band == 0) return hi;
+    const std::int32_t lo = open_begin[b];
+    return static_cast<std::int32_t>(std::upper_bound(gap.begin() + lo, gap.begin() + hi, reach) -
+                                     gap.begin());
+  }
 
   /// Renames particles after a reorder (old_to_new[old] = new) and restores the (i, j) order.
   void remap(const std::vector<std::int32_t>& old_to_new, std::size_t num_particles);
 
   /// Rebuilds the band index after the arrays were set directly (checkpoint restore).
-  void reindex(std::size_t num_particles) { index(num_particles); }
+  void reindex(std::size_t num_particles) {
+    gap_band = 0;  // no gaps known: every pair is evaluated until the next rebuild
+    index(num_particles);
+  }
 
   /// Recomputes rbar and inv_rbar2 from the particle radii.
   void update_radii(const std::vector<double>& r);
@@ -54,13 +79,15 @@ struct PairContacts {
   /// The arrays of the next rebuild (swapped in; the current ones become the spare ones) and
   /// the merge's scratch: kept, with their memory, from one rebuild to the next.
   struct Spare {
-    std::vector<std::int32_t> i, j, i_start;
-    std::vector<double> fs, moment, fn, rbar, inv_rbar2, hfs, hmom, hfn;
+    std::vector<std::int32_t> i, j, i_start, open_begin;
+    std::vector<double> fs, moment, fn, rbar, inv_rbar2, hfs, hmom, hfn, gap;
   };
   Spare spare_;
   void index(std::size_t num_particles);
   void restore_order(std::size_t num_particles);
   void apply(const std::vector<std::size_t>& order);
+  /// The gap layout's open parts back in (i, j) order (each band's two runs for the merge).
+  void sort_open_parts(std::size_t num_particles);
   /// History of the candidates [k_lo, k_hi) (particles [p_lo, p_hi) as i) from the contacts
   /// [o_lo, o_hi) into hfs, hmom, hfn at the candidates' positions; false if those contacts are
   /// not one or two (i, j)-sorted runs of these particles.

@@ -107,6 +107,12 @@ void Simulation::set_time_step(double dt) {
   dt_ = dt;
 }
 
+double Simulation::pair_reach() const {
+  // Two particles approached each other by at most twice the largest displacement since the
+  // rebuild; the margin covers the rounding of the gaps and displacements (about 1e-19 m).
+  return 2.0 * std::sqrt(max_disp2_) + 1e-9 * wall_skin_;
+}
+
 bool Simulation::needs_rebuild() const {
   return force_rebuild_ || 2.0 * std::sqrt(max_disp2_) >= skin_;
 }
@@ -178,7 +184,7 @@ void Simulation::rebuild_neighbors() {
   band_ = std::max<std::size_t>(kMinBand, static_cast<std::size_t>(gap) + 1);
   // Touching contacts first within each band: the vector loop then meets groups of eight open
   // contacts, which stop after the distance test.
-  pairs_.rebuild(cand, n, old_band, band_, p_.r);
+  pairs_.rebuild(cand, n, old_band, band_, p_.r, &view);
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
   x_ref_.resize(n);
@@ -263,7 +269,9 @@ void Simulation::pair_band(const PairKernelData& base, std::size_t band,
   PairKernelData d = base;
   d.j_split = j_split;
   d.j_shift = j_shift;
-  const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], pairs_.i_start[p_hi]);
+  // Open pairs that cannot touch yet (their gap at the rebuild beyond the reach) are left out.
+  const std::int32_t hi = pairs_.active_end(band, pairs_.i_start[p_hi], reach_);
+  const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], hi);
   energy = {e.slip, e.rolling, 0.0};
 }
 
@@ -286,6 +294,7 @@ void Simulation::compute_pair_forces() {
   }
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
+  reach_ = pair_reach();
   const std::int64_t nb = num_blocks(n);
   const bool dash = dashpots_;
   if (records_stale_) pack_records();
@@ -579,6 +588,7 @@ int Simulation::prepare_pass(int max_threads) {
   pass_base_ = kernel_data();
   pass_base_.rec = rec_.data();
   pass_nbands_ = nbands;
+  reach_ = pair_reach();
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
   if (busy_.size() < kLine * static_cast<std::size_t>(threads))

@@ -193,6 +193,9 @@ class Simulation {
   void update_masses();
   void update_fixed_point();
   bool needs_rebuild() const;
+  /// How far an open pair's gap at the rebuild may be and the pair touch now [m].
+  double pair_reach() const;
+  double reach_ = 0.0;  ///< pair_reach() for this pass
   bool needs_wall_rebuild() const;
   void rebuild_wall_list();
   void compute_pair_forces();

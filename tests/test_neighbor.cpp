@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -140,6 +141,69 @@ TEST(ContactList, HistorySurvivesRebuildsReorderAndBandChanges) {
   EXPECT_GT(pc.size(), 50u);
   expect_band_layout(pc, q, 600);
   check(q, "after reorder and a smaller skin");
+}
+
+TEST(ContactList, GapLayoutSortsOpenPairsByGapAndKeepsHistory) {
+  // With positions, each band's open pairs come after its touching ones, sorted by the gap
+  // |d| - R_i - R_j at the rebuild; active_end cuts off the pairs whose gap exceeds the reach.
+  // A second rebuild finds the history of pairs in either part.
+  const Particles p = random_disks(600, 1e-4, 2e-4, 0.006, 0.006, 12);
+  const DiskView view{p.x.data(), p.y.data(), p.r.data(), 1, p.size()};
+  const std::size_t band = 64;
+  PairContacts pc;
+  const PairCandidates cand = find_pair_candidates(p, 5e-5);
+  pc.rebuild(cand, p.size(), 0, band, p.r, &view);
+  ASSERT_EQ(pc.gap_band, band);
+  const auto expect_gap_layout = [&](const char* when) {
+    for (std::size_t b = 0; b * band < p.size(); ++b) {
+      const auto lo = pc.i_start[b * band];
+      const auto hi = pc.i_start[std::min(p.size(), (b + 1) * band)];
+      const auto ob = pc.open_begin[b];
+      ASSERT_GE(ob, lo);
+      ASSERT_LE(ob, hi);
+      for (auto k = lo; k < hi; ++k) {
+        ASSERT_EQ(pc.fn[k] > 0.0, k < ob) << when << ": touching pairs first in band " << b;
+        const double ri = p.r[pc.i[k]], rj = p.r[pc.j[k]];
+        EXPECT_EQ(pc.rbar[k], ri * rj / (ri + rj));
+        if (k < ob) continue;
+        const double dx = p.x[pc.j[k]] - p.x[pc.i[k]], dy = p.y[pc.j[k]] - p.y[pc.i[k]];
+        ASSERT_EQ(pc.gap[k], std::sqrt(dx * dx + dy * dy) - (ri + rj)) << when;
+        if (k > ob) {
+          ASSERT_LE(pc.gap[k - 1], pc.gap[k]) << when << ": open pairs by gap";
+        }
+      }
+      for (const double reach : {-1.0, 0.0, 1e-5, 3e-5, 1.0}) {
+        const auto end = pc.active_end(b, hi, reach);
+        for (auto k = ob; k < hi; ++k) ASSERT_EQ(k < end, pc.gap[k] <= reach) << when;
+      }
+    }
+  };
+  expect_gap_layout("first build");
+  // History tagged by the stable ids; half the pairs "touching".
+  auto tag = [&](std::int64_t a, std::int64_t c) { return static_cast<double>(a * 100000 + c); };
+  for (std::size_t k = 0; k < pc.size(); ++k) {
+    const std::int64_t a = p.id[pc.i[k]], c = p.id[pc.j[k]];
+    pc.fs[k] = tag(a, c);
+    pc.moment[k] = -2.0;
+    pc.fn[k] = (a + c) % 2 == 0 ? 1.0 : 0.0;
+  }
+  pc.rebuild(cand, p.size(), band, band, p.r, &view);
+  expect_gap_layout("second build");
+  std::size_t touching = 0;
+  for (std::size_t k = 0; k < pc.size(); ++k) {
+    const std::int64_t a = p.id[pc.i[k]], c = p.id[pc.j[k]];
+    ASSERT_EQ(pc.fs[k], tag(a, c));
+    ASSERT_EQ(pc.moment[k], -2.0);
+    ASSERT_EQ(pc.fn[k], (a + c) % 2 == 0 ? 1.0 : 0.0);
+    touching += pc.fn[k] > 0.0 ? 1 : 0;
+  }
+  EXPECT_GT(touching, pc.size() / 4);
+  EXPECT_LT(touching, 3 * pc.size() / 4);
+  // Without positions: the (i, j) layout again, every pair active.
+  pc.rebuild(cand, p.size(), band, band, p.r);
+  EXPECT_EQ(pc.gap_band, 0u);
+  expect_band_layout(pc, p, band);
+  EXPECT_EQ(pc.active_end(0, pc.i_start[band], -1.0), pc.i_start[band]);
 }
 
 }  // namespace
