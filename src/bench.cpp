@@ -190,8 +190,9 @@ int run_bench(const BenchOptions& opt) {
     for (const double b : sim.thread_busy()) busy += fmt::format(" {:.2f}", b * per);
     fmt::print(stderr,
                "phases [ns/particle-step]: neighbour {:.2f}, band pass (ball-ball, walls, "
-               "integration) {:.2f} (threads busy:{}), wall sums+servo {:.2f}\n",
-               tm[0] * per, tm[4] * per, busy, tm[2] * per);
+               "integration) {:.2f} (threads busy:{}), serial part of a step {:.2f} (of which "
+               "servo and walls {:.2f})\n",
+               tm[0] * per, tm[4] * per, busy, tm[3] * per, tm[2] * per);
   }
   if (!opt.no_append && !opt.phased) {
     const std::string csv = opt.csv_path.empty()

@@ -252,6 +252,7 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   if (pos) {
     gap.swap(ngap);
     open_begin.swap(nopen);
+    active_ = open_begin;
   }
   gap_band = pos ? static_cast<std::size_t>(bb) : 0;
 }

@@ -37,6 +37,7 @@ struct PairContacts {
   std::vector<std::int32_t> open_begin;
   std::vector<double> gap;
   std::size_t gap_band = 0;
+  std::vector<std::int32_t> active_;  ///< per band: the cursor of advance_active_end
 
   std::size_t size() const { return i.size(); }
 
@@ -58,6 +59,14 @@ struct PairContacts {
     const std::int32_t lo = open_begin[b];
     return static_cast<std::int32_t>(std::upper_bound(gap.begin() + lo, gap.begin() + hi, reach) -
                                      gap.begin());
+  }
+  /// The same for a reach that never decreases from one call to the next until a rebuild (the
+  /// engine's): a cursor per band moves forward over the gaps (no search, no cache misses).
+  std::int32_t advance_active_end(std::size_t b, std::int32_t hi, double reach) {
+    if (gap_band == 0) return hi;
+    std::int32_t& a = active_[b];
+    while (a < hi && gap[static_cast<std::size_t>(a)] <= reach) ++a;
+    return a;
   }
 
   /// Renames particles after a reorder (old_to_new[old] = new) and restores the (i, j) order.

@@ -53,7 +53,7 @@ void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, 
     // Work of the damping and gravity forces over the step with the mean velocity, which
     // makes the kinetic-energy balance of the centred scheme exact.
     e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-    e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
+    if (gravity) e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
     const double ddx = x1 - d.x_ref[q], ddy = y1 - d.y_ref[q];
     const double dd = ddx * ddx + ddy * ddy;
     m2 = m2 > dd ? m2 : dd;
@@ -166,8 +166,10 @@ void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, do
         _mm512_add_pd(_mm512_mul_pd(dfx, sx), _mm512_mul_pd(dfy, sy)), _mm512_mul_pd(dtq, sw));
     _mm512_storeu_pd(e_damp + (q - lo),
                      _mm512_mul_pd(_mm512_mul_pd(_mm512_xor_pd(work, sign), half), dt));
-    const __m512d gwork = _mm512_add_pd(_mm512_mul_pd(gx, sx), _mm512_mul_pd(gy, sy));
-    _mm512_storeu_pd(e_grav + (q - lo), _mm512_mul_pd(_mm512_mul_pd(gwork, half), dt));
+    if (gravity) {
+      const __m512d gwork = _mm512_add_pd(_mm512_mul_pd(gx, sx), _mm512_mul_pd(gy, sy));
+      _mm512_storeu_pd(e_grav + (q - lo), _mm512_mul_pd(_mm512_mul_pd(gwork, half), dt));
+    }
     const __m512d ddx = _mm512_sub_pd(x1, _mm512_loadu_pd(d.x_ref + q));
     const __m512d ddy = _mm512_sub_pd(y1, _mm512_loadu_pd(d.y_ref + q));
     const __m512d dd = _mm512_add_pd(_mm512_mul_pd(ddx, ddx), _mm512_mul_pd(ddy, ddy));

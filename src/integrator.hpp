@@ -34,9 +34,9 @@ struct IntegrateData {
 };
 
 /// Updates particles [lo, hi) (any lo): velocities, positions, rotation, in the records. Writes
-/// per particle q the damping work e_damp[q - lo] and gravity work e_grav[q - lo] over the step
-/// [J/m] (gravity work 0 without gravity), and raises d2max to the largest squared displacement
-/// from (x_ref, y_ref) [m^2].
+/// per particle q the damping work e_damp[q - lo] and, with gravity, the gravity work
+/// e_grav[q - lo] over the step [J/m] (left alone without gravity), and raises d2max to the
+/// largest squared displacement from (x_ref, y_ref) [m^2].
 void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
                       double* e_grav, double& d2max);
 /// AVX-512 implementation (the scalar one where unavailable).

@@ -83,6 +83,14 @@ void Simulation::update_masses() {
   update_fixed_point();
 }
 
+void Simulation::set_skin_fraction(double f) {
+  if (!(f >= 0.0) || !std::isfinite(f)) throw std::invalid_argument("skin fraction must be >= 0");
+  if (f == params_.skin_fraction) return;
+  params_.skin_fraction = f;
+  update_masses();        // the skins from the radii
+  force_rebuild_ = true;  // a list built with a thinner skin may miss pairs within a wider one
+}
+
 void Simulation::particles_changed() {
   update_masses();
   force_rebuild_ = true;
@@ -270,7 +278,7 @@ void Simulation::pair_band(const PairKernelData& base, std::size_t band,
   d.j_split = j_split;
   d.j_shift = j_shift;
   // Open pairs that cannot touch yet (their gap at the rebuild beyond the reach) are left out.
-  const std::int32_t hi = pairs_.active_end(band, pairs_.i_start[p_hi], reach_);
+  const std::int32_t hi = pairs_.advance_active_end(band, pairs_.i_start[p_hi], reach_);
   const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], hi);
   energy = {e.slip, e.rolling, 0.0};
 }
@@ -340,8 +348,10 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
     const double rq = rc[kRecR];
     if (d2 > rq * rq || d2 == 0.0) {
       const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
-      e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
-      e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
+      if (f0 != 0.0 || m0 != 0.0) {      // (most open candidates have no springs: no divisions)
+        e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
+        e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
+      }
       wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
       wall_f_[2 * k] = wall_f_[2 * k + 1] = 0;
       wall_touch_[k] = 0;
@@ -350,10 +360,13 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
     const double dist = std::sqrt(d2);
     const Vec2 nrm = (1.0 / dist) * d;
     ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
-    const double m_eff = 1.0 / rc[kRecInvM];
+    // The effective mass only with dashpots, 1 / Rbar^2 only with rolling resistance (the law
+    // reads them there only).
+    const double m_eff = dash ? 1.0 / rc[kRecInvM] : 0.0;
+    const double inv_r2 = c.rolling ? 1.0 / (rq * rq) : 0.0;
     const ContactResult res =
         evaluate_contact(c, nrm, rq - dist, Vec2{rc[kRecVx], rc[kRecVy]} - wl.velocity, 0.0,
-                         rc[kRecW], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
+                         rc[kRecW], 0.0, rq, rq, inv_r2, m_eff, dt, h);
     wcon_.fs[k] = h.shear_force;
     wcon_.moment[k] = h.moment;
     wcon_.fn[k] = res.normal_force;
@@ -671,10 +684,16 @@ void Simulation::close_pass(int threads) {
 }
 
 void Simulation::fused_forces_and_motion() {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point s0 = Clock::now();
   const int threads = prepare_pass(omp_get_max_threads());
+  Clock::time_point s1 = Clock::now();
 #pragma omp parallel num_threads(threads) if (threads > 1)
   sweep_run(omp_get_thread_num(), omp_get_num_threads());
+  const Clock::time_point s2 = Clock::now();
   close_pass(threads);
+  if (timers_on_)
+    timers_[3] += std::chrono::duration<double>((s1 - s0) + (Clock::now() - s2)).count();
 }
 
 std::vector<double> Simulation::thread_busy() const {
@@ -777,6 +796,7 @@ void Simulation::run(std::int64_t steps) {
         sweep_run(t, team);
         barrier.wait();
         if (t == 0) {
+          const Clock::time_point s0 = Clock::now();
           close_pass(team);
           if (timers_on_) timers_[4] += std::chrono::duration<double>(Clock::now() - t1).count();
           end_step(true);
@@ -787,6 +807,7 @@ void Simulation::run(std::int64_t steps) {
             prepare_pass(team);
             t1 = Clock::now();
           }
+          if (timers_on_) timers_[3] += std::chrono::duration<double>(Clock::now() - s0).count();
         }
         barrier.wait();
         if (!more) break;

@@ -126,7 +126,9 @@ class Simulation {
   std::size_t band_size() const { return band_; }
   /// Wall-clock seconds spent per phase since construction (when enabled): rebuild, pairs,
   /// walls (and controllers), integration, and the fused pass (pairs, walls and integration of
-  /// the fused step, which leaves the second and fourth at zero).
+  /// the fused step, which leaves the second at zero; its fourth is then the serial part of a
+  /// step on the master thread: the sums of the bands, wall resultants, controllers, the next
+  /// pass's preparation, while the other threads wait).
   void enable_timers(bool on) { timers_on_ = on; }
   const std::array<double, 5>& timers() const { return timers_; }
   /// Per thread, the seconds it worked in the fused pass (when timers are enabled): the rest of
@@ -139,6 +141,11 @@ class Simulation {
   /// Replaces the contact parameters (takes effect at the next step; history is kept).
   void set_contact_model(const ContactModel& m);
   void set_local_damping(double alpha) { params_.local_damping = alpha; }
+  /// Sets the Verlet skin (a fraction of the smallest radius) from the next step on (the lists
+  /// are rebuilt then). The skin changes only the speed, never a result: a stage in which the
+  /// particles move fast (radius expansion) runs faster with a wide skin (0.5-1), a slow shear
+  /// with a narrower one.
+  void set_skin_fraction(double f);
 
   EnergyBudget energy() const;
   double kinetic_energy() const;

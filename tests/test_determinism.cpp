@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <set>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -136,6 +137,28 @@ TEST(Determinism, SameBitsForAnySkin) {
       EXPECT_NEAR(s.energy.friction, ref.energy.friction, 1e-12 * ref.energy.friction);
     }
   }
+}
+
+// The skin set during a run (as a case may do per stage): the same state as with one skin.
+TEST(Determinism, SkinChangedDuringARunChangesNothing) {
+  omp_set_num_threads(2);
+  const Packed& k = packed();
+  const auto run = [&](bool change) {
+    Simulation sim(k.engine, k.p, make_shear_box(k.box));
+    sim.set_time_step(0.3 * sim.critical_time_step());
+    PlatenServo servo;
+    servo.target_force = 150e3 * k.box.length;
+    sim.add_controller(servo);
+    set_upper_box_velocity(sim.walls(), 0.25);
+    for (const double f : {1.0, 0.02, 0.3}) {
+      if (change) sim.set_skin_fraction(f);
+      sim.run(800);
+    }
+    return sim.canonical_state_hash();
+  };
+  EXPECT_EQ(run(true), run(false));
+  Simulation sim(k.engine, k.p, make_shear_box(k.box));
+  EXPECT_THROW(sim.set_skin_fraction(-0.1), std::invalid_argument);
 }
 
 TEST(Determinism, SameBitsForTwoRunsInARow) {
