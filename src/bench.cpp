@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <time.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,6 +25,12 @@
 
 namespace gs {
 namespace {
+
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 constexpr double kSafety = 0.3;        // automatic time step safety factor of the cases
 constexpr double kStress = 150e3;      // [Pa]
@@ -148,8 +155,10 @@ int run_bench(const BenchOptions& opt) {
   sim.enable_timers(true);
   const std::int64_t builds0 = sim.neighbor_builds();
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = process_cpu_seconds();
   sim.run(opt.steps);
   const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu = process_cpu_seconds() - cpu0;
   const std::size_t n = sim.particles().size();
   const double cpp =
       2.0 * static_cast<double>(sim.pair_contacts().touching()) / static_cast<double>(n);
@@ -180,6 +189,10 @@ int run_bench(const BenchOptions& opt) {
   }
   const auto& tm = sim.timers();
   const double per = 1e9 / (static_cast<double>(n) * static_cast<double>(opt.steps));
+  // On a shared machine the wall time of one thread includes the time the host gave the core
+  // to others; the process's CPU time does not (with several threads it includes their
+  // spinning at the barriers).
+  fmt::print(stderr, "CPU time [ns/particle-step, all threads]: {:.2f}\n", cpu * per);
   if (opt.phased)
     fmt::print(stderr,
                "phases [ns/particle-step]: neighbour {:.2f}, ball-ball {:.2f}, walls+servo {:.2f}, "

@@ -188,8 +188,10 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
         nmom[q] = hmom[k];
         nfn[q] = hfn[k];
       }
-      // The divisions in a loop of their own, which overlaps them.
-      for (std::size_t q = k_lo; q < k_hi; ++q) {
+      // The divisions in a loop of their own, which overlaps them (the open part's after its
+      // sort by gap, below, when there is one).
+      const std::size_t r_hi = pos ? k_lo + touching : k_hi;
+      for (std::size_t q = k_lo; q < r_hi; ++q) {
         rolling_radius(r[ni[q]], r[nj[q]], nrbar[q], ninv[q]);
       }
       // The band index: contacts with i == p begin where those of p - 1 end (counted in
