@@ -332,7 +332,7 @@ void Simulation::compute_pair_forces() {
   }
 }
 
-void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) {
+void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s, WallSum* walls) {
   const ContactConstants& c = bw_;
   const double dt = dt_;
   const bool dash = c.dashpots;
@@ -353,8 +353,6 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
         e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
       }
       wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
-      wall_f_[2 * k] = wall_f_[2 * k + 1] = 0;
-      wall_touch_[k] = 0;
       continue;
     }
     const double dist = std::sqrt(d2);
@@ -385,37 +383,46 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
       // The wall side of the dashpot moves with the wall.
       e_dash += dot(res.dashpot_on_j, wl.velocity) * dt;
     }
-    wall_f_[2 * k] = fx;
-    wall_f_[2 * k + 1] = fy;
-    wall_touch_[k] = res.normal_force > 0.0 ? 1 : 0;
+    WallSum& ws = walls[wcon_.w[k]];
+    ws.fx += fx;
+    ws.fy += fy;
+    ws.touching += res.normal_force > 0.0 ? 1 : 0;
   }
   s.wall_slip += e_slip;
   s.wall_roll += e_roll;
   s.wall_dash += e_dash;
 }
 
-void Simulation::sum_wall_resultants() {
+void Simulation::reserve_wall_slots(std::size_t slots) {
+  // Whole cache lines per slot (two WallSums a line), and one line between slots.
+  wall_stride_ = (walls_.size() + 1) / 2 * 2 + 2;
+  if (wall_part_.size() < slots * wall_stride_) wall_part_.resize(slots * wall_stride_);
+}
+
+Simulation::WallSum* Simulation::wall_slot(std::size_t s) {
+  WallSum* w = wall_part_.data() + s * wall_stride_;
+  std::fill(w, w + walls_.size(), WallSum{});
+  return w;
+}
+
+void Simulation::sum_wall_resultants(std::size_t slots) {
   // Exact sums of the contacts' fixed-point forces (the particles received the same integers):
-  // the same bits in any order of the contacts.
-  const std::size_t nw = walls_.size();
-  std::vector<std::array<std::int64_t, 2>> sum(nw, {0, 0});
-  for (auto& wl : walls_) {
-    wl.contacts = 0;
-    wl.stiffness = 0.0;
-  }
-  for (std::size_t k = 0; k < wcon_.size(); ++k) {
-    const std::int32_t w = wcon_.w[k];
-    sum[w][0] += wall_f_[2 * k];
-    sum[w][1] += wall_f_[2 * k + 1];
-    if (wall_touch_[k]) {
-      ++walls_[w].contacts;
-      walls_[w].stiffness += bw_.kn;  // equal terms: the same sum in any order
+  // the same bits whatever the slots (threads, blocks) and the order of the contacts.
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    WallSum t;
+    for (std::size_t k = 0; k < slots; ++k) {
+      const WallSum& p = wall_part_[k * wall_stride_ + w];
+      t.fx += p.fx;
+      t.fy += p.fy;
+      t.touching += p.touching;
     }
+    Wall& wl = walls_[w];
+    // The force of the particles on the wall: minus the wall's force on them.
+    wl.force = {-static_cast<double>(t.fx) * fixed_.q_force,
+                -static_cast<double>(t.fy) * fixed_.q_force};
+    wl.contacts = static_cast<int>(t.touching);
+    wl.stiffness = static_cast<double>(t.touching) * bw_.kn;
   }
-  // The force of the particles on the wall: minus the walls' forces on them.
-  for (std::size_t w = 0; w < nw; ++w)
-    walls_[w].force = {-static_cast<double>(sum[w][0]) * fixed_.q_force,
-                       -static_cast<double>(sum[w][1]) * fixed_.q_force};
 }
 
 void Simulation::compute_wall_forces() {
@@ -424,8 +431,7 @@ void Simulation::compute_wall_forces() {
   // per block and the blocks added in order: the same bits for any thread count.
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
-  wall_f_.resize(2 * wcon_.size());
-  wall_touch_.resize(wcon_.size());
+  reserve_wall_slots(static_cast<std::size_t>(nb));
   std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1 && wcon_.size() > 0)
   for (std::int64_t b = 0; b < nb; ++b) {
@@ -435,9 +441,9 @@ void Simulation::compute_wall_forces() {
         std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_lo) - wcon_.p.begin());
     const auto k_hi = static_cast<std::size_t>(
         std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
-    wall_contacts(k_lo, k_hi, sums[b]);
+    wall_contacts(k_lo, k_hi, sums[b], wall_slot(static_cast<std::size_t>(b)));
   }
-  sum_wall_resultants();
+  sum_wall_resultants(static_cast<std::size_t>(nb));
   for (const auto& e : sums) {
     acc_.friction += e.wall_slip;
     acc_.rolling += e.wall_roll;
@@ -518,7 +524,7 @@ void Simulation::integrate() {
   view_stale_ = forces_valid_ = true;
 }
 
-void Simulation::finish_band(std::size_t band, BandSums& s) {
+void Simulation::finish_band(std::size_t band, BandSums& s, WallSum* walls) {
   const std::size_t n = p_.size();
   const auto p_lo = static_cast<std::int64_t>(band * band_);
   const auto p_hi = static_cast<std::int64_t>(std::min(n, (band + 1) * band_));
@@ -528,7 +534,7 @@ void Simulation::finish_band(std::size_t band, BandSums& s) {
       std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
   BandSums sums;  // summed here, stored once
   sums.pair = s.pair;
-  wall_contacts(k_lo, k_hi, sums);
+  wall_contacts(k_lo, k_hi, sums, walls);
   for (std::int64_t lo = p_lo; lo < p_hi; lo += kBlock)
     integrate_range(lo, std::min(lo + kBlock, p_hi), sums);
   s = sums;
@@ -593,8 +599,7 @@ int Simulation::prepare_pass(int max_threads) {
   const std::size_t rows = n + static_cast<std::size_t>(threads - 1) * band_;
   if (fsum_.size() < 4 * rows) fsum_.resize(4 * rows, 0);
   if (records_stale_) pack_records();
-  wall_f_.resize(2 * wcon_.size());
-  wall_touch_.resize(wcon_.size());
+  reserve_wall_slots(static_cast<std::size_t>(threads));
   // Each band's sums are written by the thread that owns the band (pair_band, finish_band), not
   // cleared here: the lines stay in that thread's cache.
   band_sums_.resize(static_cast<std::size_t>(nbands));
@@ -619,6 +624,7 @@ void Simulation::sweep_run(int t, int nt) {
   const bool own_split = cuts_.size() == static_cast<std::size_t>(nt) + 1;  // else an even split
   const std::int64_t b0 = own_split ? cuts_[t] : nbands * t / nt;
   const std::int64_t b1 = own_split ? cuts_[t + 1] : nbands * (t + 1) / nt;
+  WallSum* const walls = wall_slot(static_cast<std::size_t>(t));  // this run's wall sums
   // The run is swept downwards: pair(b) completes band b + 1 (its contacts and band b's are
   // then evaluated), which is finished at once. The run's top band is evaluated first, which
   // is what the next run waits for to finish its bottom band, at its end. Each band's
@@ -643,7 +649,8 @@ void Simulation::sweep_run(int t, int nt) {
     if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
       std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
     if (b + 1 < b1)
-      finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)]);
+      finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)],
+                  walls);
   }
   // The bottom band also takes contributions from the top band of the run below.
   if (t > 0) {
@@ -658,7 +665,7 @@ void Simulation::sweep_run(int t, int nt) {
     const std::size_t m = 4 * (band_hi(b0) - band_lo(b0));
     for (std::size_t k = 0; k < m; ++k) a[k] += from[k];
   }
-  finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
+  finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)], walls);
   const double worked = std::chrono::duration<double>(Clock::now() - start).count() - waited;
   run_work_[kLine * t] = worked;
   if (timers_on_) busy_[kLine * t] += worked;
@@ -674,7 +681,7 @@ void Simulation::close_pass(int threads) {
     acc_.friction += e.wall_slip;
     acc_.rolling += e.wall_roll;
   }
-  sum_wall_resultants();
+  sum_wall_resultants(static_cast<std::size_t>(threads));
   for (const auto& e : band_sums_) {
     acc_.local_damping += e.damp;
     acc_.gravity_work += e.grav;

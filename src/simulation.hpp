@@ -101,8 +101,9 @@ class Simulation {
   /// The particles. The engine steps its own records (see rec_); these arrays are brought up to
   /// date from them at the end of step() and run() and whenever they are asked for (a controller
   /// inside run() sees the current state too). Mutable access marks the records stale: they are
-  /// rebuilt from these arrays before the next force evaluation. Not to be called from several
-  /// threads at once.
+  /// rebuilt from these arrays before the next force evaluation. A change made later through a
+  /// reference kept from an earlier call is not seen: call particles() again, or
+  /// particles_changed(). Not to be called from several threads at once.
   Particles& particles() {
     sync_view();
     records_stale_ = true;
@@ -234,16 +235,25 @@ class Simulation {
   void end_step(bool controllers);
   /// One step (step() without bringing p_ up to date).
   void step_once();
-  void finish_band(std::size_t band, BandSums& s);
+  /// A wall's share of the contact forces of some particles: fixed point, exact sums.
+  struct WallSum {
+    std::int64_t fx = 0, fy = 0;  ///< force of the wall on the particles [q_force]
+    std::int64_t touching = 0, pad = 0;
+  };
+  void finish_band(std::size_t band, BandSums& s, WallSum* walls);
   /// Sets cuts_ for this pass: thread t sweeps bands [cuts_[t], cuts_[t + 1]).
   void split_bands(std::int64_t nbands, int threads);
   /// Moves the cuts towards equal times from the runs' measured work (run_work_).
   void balance_bands(int threads);
-  /// Wall contacts [k_lo, k_hi): forces into the accumulators and wall_f_; adds the
-  /// dissipation to s.
-  void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s);
-  /// The wall resultants from wall_f_ (exact integer sums).
-  void sum_wall_resultants();
+  /// Wall contacts [k_lo, k_hi): forces into the accumulators and, per wall, into `walls` (the
+  /// caller's slot); adds the dissipation to s.
+  void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s, WallSum* walls);
+  /// The slots' sums of wall_part_ [0, slots) into the walls' resultants (exact: any split of
+  /// the contacts between the slots gives the same).
+  void sum_wall_resultants(std::size_t slots);
+  /// Slot s of wall_part_ (one per thread or block; cleared).
+  WallSum* wall_slot(std::size_t s);
+  void reserve_wall_slots(std::size_t slots);
   /// Gravity, damping and the update of particles [lo, hi) (hi - lo <= kBlock), their forces
   /// taken from the accumulators (left as they are: cleared before the next pass adds), their
   /// records rewritten; adds to s.
@@ -272,10 +282,9 @@ class Simulation {
                                        ///< last pair build [m]
   std::int64_t builds_since_reorder_ = 0;
   std::vector<std::array<double, 3>> block_scratch_;
-  /// Force of each wall contact on its particle this step in fixed point (x, y per contact), and
-  /// whether it touched.
-  std::vector<std::int64_t> wall_f_;
-  std::vector<unsigned char> wall_touch_;
+  /// Per slot (thread or block), per wall: the sums of its contacts' forces on the particles.
+  std::vector<WallSum> wall_part_;
+  std::size_t wall_stride_ = 0;  ///< WallSums per slot, whole cache lines apart
   std::vector<BandSums> band_sums_;
   /// Per thread (one cache line each): the last fused pass in which it has evaluated its top band.
   std::vector<std::int64_t> run_done_;
