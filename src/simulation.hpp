@@ -209,7 +209,7 @@ class Simulation {
   void compute_pair_forces();
   /// The contact list's and the particles' arrays for the contact loop (no accumulators).
   PairKernelData kernel_data();
-  /// Band `band`'s contacts into acc_; particles j >= j_split are written at j + j_shift.
+  /// Band `band`'s contacts into fsum_; particles j >= j_split are written at j + j_shift.
   void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy,
                  std::int32_t j_split = INT32_MAX, std::int32_t j_shift = 0);
   /// Clears the accumulators of particles (or spill rows) [lo, hi).
