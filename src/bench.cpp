@@ -3,6 +3,7 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <time.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,6 +24,12 @@
 
 namespace gs {
 namespace {
+
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 constexpr double kSafety = 0.3;        // automatic time step safety factor of the cases
 constexpr double kStress = 150e3;      // [Pa]
@@ -77,8 +84,10 @@ int run_bench(const BenchOptions& opt) {
   sim.enable_timers(true);
   const std::int64_t builds0 = sim.neighbor_builds();
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = process_cpu_seconds();
   sim.run(opt.steps);
   const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu = process_cpu_seconds() - cpu0;
   const std::size_t n = sim.particles().size();
   const double cpp =
       2.0 * static_cast<double>(sim.pair_contacts().touching()) / static_cast<double>(n);
@@ -109,6 +118,10 @@ int run_bench(const BenchOptions& opt) {
   }
   const auto& tm = sim.timers();
   const double per = 1e9 / (static_cast<double>(n) * static_cast<double>(opt.steps));
+  // On a shared machine the wall time of one thread includes the time the host gave the core
+  // to others; the process's CPU time does not (with several threads it includes their
+  // spinning at the barriers).
+  fmt::print(stderr, "CPU time [ns/particle-step, all threads]: {:.2f}\n", cpu * per);
   if (opt.phased)
     fmt::print(stderr,
                "phases [ns/particle-step]: neighbour {:.2f}, ball-ball {:.2f}, walls+servo {:.2f}, "
@@ -119,8 +132,9 @@ int run_bench(const BenchOptions& opt) {
     for (const double b : sim.thread_busy()) busy += fmt::format(" {:.2f}", b * per);
     fmt::print(stderr,
                "phases [ns/particle-step]: neighbour {:.2f}, band pass (ball-ball, walls, "
-               "integration) {:.2f} (threads busy:{}), wall sums+servo {:.2f}\n",
-               tm[0] * per, tm[4] * per, busy, tm[2] * per);
+               "integration) {:.2f} (threads busy:{}), serial part of a step {:.2f} (of which "
+               "servo and walls {:.2f})\n",
+               tm[0] * per, tm[4] * per, busy, tm[3] * per, tm[2] * per);
   }
   if (!opt.no_append && !opt.phased) {
     const std::string csv = opt.csv_path.empty()

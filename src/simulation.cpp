@@ -23,11 +23,6 @@ std::int64_t num_blocks(std::size_t n) {
   return (static_cast<std::int64_t>(n) + kBlock - 1) / kBlock;
 }
 
-/// sign(v) in {-1, 0, 1}, without branches.
-inline double sgn(double v) {
-  return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0);
-}
-
 template <class T>
 void apply_perm(std::vector<T>& v, const std::vector<std::int32_t>& perm) {
   std::vector<T> out(v.size());
@@ -64,6 +59,12 @@ void Simulation::set_contact_model(const ContactModel& m) {
   params_.contact = m;
   bb_ = ContactConstants::from(m.ball_ball);
   bw_ = ContactConstants::from(m.ball_wall);
+  update_fixed_point();
+}
+
+void Simulation::update_fixed_point() {
+  const double rmax = p_.size() ? *std::max_element(p_.r.begin(), p_.r.end()) : 0.0;
+  fixed_ = FixedPoint::for_contacts(std::max(bb_.kn, bw_.kn), rmax);
 }
 
 void Simulation::update_masses() {
@@ -73,11 +74,21 @@ void Simulation::update_masses() {
     p_.inv_m[k] = 1.0 / m;
     p_.inv_i[k] = 2.0 / (m * p_.r[k] * p_.r[k]);
   }
+  records_stale_ = true;  // the records hold 1/m and 1/I
   const double rmin = p_.size() ? *std::min_element(p_.r.begin(), p_.r.end()) : 0.0;
   const double rmax = p_.size() ? *std::max_element(p_.r.begin(), p_.r.end()) : 0.0;
   skin_ = params_.skin_fraction * rmin;
   // Wall candidates are few (the boundary layer), so their skin can be wide: rare rebuilds.
   wall_skin_ = std::max(skin_, rmax);
+  update_fixed_point();
+}
+
+void Simulation::set_skin_fraction(double f) {
+  if (!(f >= 0.0) || !std::isfinite(f)) throw std::invalid_argument("skin fraction must be >= 0");
+  if (f == params_.skin_fraction) return;
+  params_.skin_fraction = f;
+  update_masses();        // the skins from the radii
+  force_rebuild_ = true;  // a list built with a thinner skin may miss pairs within a wider one
 }
 
 void Simulation::particles_changed() {
@@ -104,6 +115,12 @@ void Simulation::set_time_step(double dt) {
   dt_ = dt;
 }
 
+double Simulation::pair_reach() const {
+  // Two particles approached each other by at most twice the largest displacement since the
+  // rebuild; the margin covers the rounding of the gaps and displacements (about 1e-19 m).
+  return 2.0 * std::sqrt(max_disp2_) + 1e-9 * wall_skin_;
+}
+
 bool Simulation::needs_rebuild() const {
   return force_rebuild_ || 2.0 * std::sqrt(max_disp2_) >= skin_;
 }
@@ -118,10 +135,14 @@ bool Simulation::needs_wall_rebuild() const {
   return wall_particle_disp_ + std::sqrt(max_disp2_) + std::sqrt(wd2) >= wall_skin_;
 }
 
+DiskView Simulation::record_view() {
+  if (records_stale_) pack_records();
+  return {rec_.data() + kRecX, rec_.data() + kRecY, rec_.data() + kRecR, kRecordSize, p_.size()};
+}
+
 void Simulation::rebuild_wall_list() {
-  std::vector<std::int32_t> cp, cw;
-  find_wall_candidates(p_, walls_, wall_skin_, cp, cw);
-  wcon_.rebuild(cp, cw);
+  find_wall_candidates(record_view(), walls_, wall_skin_, wall_cp_, wall_cw_);
+  wcon_.rebuild(wall_cp_, wall_cw_);
   wall_ref_.resize(walls_.size());
   for (std::size_t k = 0; k < walls_.size(); ++k) wall_ref_[k] = walls_[k].a;
   // A particle's travel since this build is at most its travel since the pair build (bounded by
@@ -138,7 +159,9 @@ void Simulation::rebuild_neighbors() {
   builds_since_reorder_ = reorder ? 0 : builds_since_reorder_ + 1;
   const bool walls_stale = force_rebuild_ || needs_wall_rebuild();
   if (n > 0 && reorder) {
-    // Reorder particles along rows of cells for memory locality and narrow bands.
+    // Reorder particles along rows of cells for memory locality and narrow bands (on the
+    // particle arrays, brought up to date first; the records are packed from them again).
+    sync_view();
     const double rmax = *std::max_element(p_.r.begin(), p_.r.end());
     const std::vector<std::int32_t> perm = spatial_order(p_, 2.0 * rmax);
     bool identity = true;
@@ -153,10 +176,12 @@ void Simulation::rebuild_neighbors() {
       for (std::size_t k = 0; k < n; ++k) old_to_new[perm[k]] = static_cast<std::int32_t>(k);
       pairs_.remap(old_to_new, n);
       wcon_.remap(old_to_new);
-      records_stale_ = true;  // the records follow the old order
+      records_stale_ = true;  // the records and the accumulators follow the old order
     }
   }
-  const PairCandidates cand = find_pair_candidates(p_, skin_);
+  const DiskView view = record_view();
+  find_pair_candidates(view, skin_, cand_, search_);
+  const PairCandidates& cand = cand_;
   // Band size: every contact (i, j) must have j < (band(i) + 2) B, i.e. j - i < B suffices.
   std::int32_t gap = 0;
   const auto m = static_cast<std::int64_t>(cand.i.size());
@@ -167,11 +192,15 @@ void Simulation::rebuild_neighbors() {
   band_ = std::max<std::size_t>(kMinBand, static_cast<std::size_t>(gap) + 1);
   // Touching contacts first within each band: the vector loop then meets groups of eight open
   // contacts, which stop after the distance test.
-  pairs_.rebuild(cand, n, old_band, band_, p_.r);
+  pairs_.rebuild(cand, n, old_band, band_, p_.r, &view);
   // The wall list keeps its history of particle displacements across pair builds.
   wall_particle_disp_ += std::sqrt(max_disp2_);
-  x_ref_ = p_.x;
-  y_ref_ = p_.y;
+  x_ref_.resize(n);
+  y_ref_.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    x_ref_[q] = rec_[kRecordSize * q + kRecX];
+    y_ref_[q] = rec_[kRecordSize * q + kRecY];
+  }
   max_disp2_ = 0.0;
   if (walls_stale) rebuild_wall_list();
   force_rebuild_ = false;
@@ -180,10 +209,45 @@ void Simulation::rebuild_neighbors() {
 
 void Simulation::pack_records() {
   const std::size_t n = p_.size();
-  if (rec_.size() != 8 * n) rec_.assign(8 * n, 0.0);
-  pack_particle_records(rec_.data(), p_.x.data(), p_.y.data(), p_.r.data(), p_.vx.data(),
-                        p_.vy.data(), p_.w.data(), 0, static_cast<std::int64_t>(n));
+  if (rec_.size() != kRecordSize * n) rec_.assign(kRecordSize * n, 0.0);
+  pack_particle_records(rec_.data(), p_, 0, static_cast<std::int64_t>(n));
   records_stale_ = false;
+  // p_ holds the state now, its net forces included (until the next pass writes fsum_).
+  view_stale_ = false;
+  forces_valid_ = false;
+}
+
+IntegrateData Simulation::integrate_data() {
+  IntegrateData d;
+  d.rec = rec_.data();
+  d.theta = p_.theta.data();
+  d.acc = fsum_.data();
+  d.x_ref = x_ref_.data();
+  d.y_ref = y_ref_.data();
+  d.q_force = fixed_.q_force;
+  d.q_torque = fixed_.q_torque;
+  d.dt = dt_;
+  d.alpha = params_.local_damping;
+  d.g = params_.gravity;
+  d.grav_density = params_.density * std::numbers::pi;
+  return d;
+}
+
+void Simulation::sync_view() const {
+  if (!view_stale_) return;
+  const auto n = static_cast<std::int64_t>(p_.size());
+  unpack_particle_records(rec_.data(), p_, 0, n);
+  if (forces_valid_) {
+    IntegrateData d;
+    d.rec = const_cast<double*>(rec_.data());  // read only here
+    d.acc = fsum_.data();
+    d.q_force = fixed_.q_force;
+    d.q_torque = fixed_.q_torque;
+    d.g = params_.gravity;
+    d.grav_density = params_.density * std::numbers::pi;
+    for (std::int64_t q = 0; q < n; ++q) net_force(d, q, p_.fx[q], p_.fy[q], p_.t[q]);
+  }
+  view_stale_ = false;
 }
 
 PairKernelData Simulation::kernel_data() {
@@ -195,93 +259,80 @@ PairKernelData Simulation::kernel_data() {
   d.fn = pairs_.fn.data();
   d.rbar = pairs_.rbar.data();
   d.inv_rbar2 = pairs_.inv_rbar2.data();
-  d.x = p_.x.data();
-  d.y = p_.y.data();
-  d.vx = p_.vx.data();
-  d.vy = p_.vy.data();
-  d.w = p_.w.data();
-  d.r = p_.r.data();
-  d.inv_m = p_.inv_m.data();
   d.c = bb_;
   d.dt = dt_;
+  d.acc = fsum_.data();
+  d.fixed = fixed_;
+  d.dash_fx = dash_fx_.data();
+  d.dash_fy = dash_fy_.data();
+  d.dash_t = dash_t_.data();
   return d;
 }
 
 void Simulation::pair_band(const PairKernelData& base, std::size_t band,
-                           std::array<double, 3>& energy) {
+                           std::array<double, 3>& energy, std::int32_t j_split,
+                           std::int32_t j_shift) {
   const std::size_t n = p_.size();
   const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
-  // Bands of one parity write disjoint particle ranges: even bands into one set of
-  // accumulators, odd bands into the other, added at the end of the phase.
-  const bool odd = (band & 1) != 0;
   PairKernelData d = base;
-  d.acc = odd ? acc_odd_.data() : acc_even_.data();
-  d.dash_fx = odd ? odd_dash_fx_.data() : dash_fx_.data();
-  d.dash_fy = odd ? odd_dash_fy_.data() : dash_fy_.data();
-  d.dash_t = odd ? odd_dash_t_.data() : dash_t_.data();
-  const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], pairs_.i_start[p_hi]);
+  d.j_split = j_split;
+  d.j_shift = j_shift;
+  // Open pairs that cannot touch yet (their gap at the rebuild beyond the reach) are left out.
+  const std::int32_t hi = pairs_.advance_active_end(band, pairs_.i_start[p_hi], reach_);
+  const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], hi);
   energy = {e.slip, e.rolling, 0.0};
+}
+
+void Simulation::clear_acc(std::size_t lo, std::size_t hi) {
+  std::fill(fsum_.begin() + static_cast<std::ptrdiff_t>(4 * lo),
+            fsum_.begin() + static_cast<std::ptrdiff_t>(4 * hi), std::int64_t{0});
 }
 
 void Simulation::compute_pair_forces() {
   // Band b holds the contacts whose particle i lies in [b B, (b + 1) B); their particle j lies
-  // below (b + 2) B. Two bands of the same parity therefore never write the same particle, and
-  // every particle receives contributions from at most one even and one odd band. Each set of
-  // bands accumulates into its own arrays, so all bands run at once, each particle's sums are
-  // taken in contact order within one band, and the two are added at the end (a + b == b + a):
-  // the same bits for any thread count. Threads take contiguous runs of bands, and the same
-  // particles in the integration, which adds the two sets (cache locality).
+  // below (b + 2) B. Two bands of the same parity therefore never write the same particle: the
+  // even bands run at once, then the odd ones. The sums are exact (fixed point), so this gives
+  // the fused pass's bits.
   const std::size_t n = p_.size();
   dashpots_ = bb_.dashpots || bw_.dashpots;
-  for (auto* v : {&acc_even_, &acc_odd_})
-    if (v->size() != 4 * n) v->assign(4 * n, 0.0);
+  if (fsum_.size() < 4 * n) fsum_.assign(4 * n, 0);
   if (dashpots_) {
-    for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
+    for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_})
       if (v->size() != n) v->assign(n, 0.0);
   }
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
+  reach_ = pair_reach();
   const std::int64_t nb = num_blocks(n);
   const bool dash = dashpots_;
-  PairKernelData base = kernel_data();  // pair_band picks the accumulators
   if (records_stale_) pack_records();
+  PairKernelData base = kernel_data();
   base.rec = rec_.data();
 #pragma omp parallel if (nbands > 1)
   {
-    // The accumulators are zero here: they start so and the integration clears them.
-    if (dash) {
 #pragma omp for schedule(static)
-      for (std::int64_t b = 0; b < nb; ++b) {
-        const std::size_t lo = static_cast<std::size_t>(b * kBlock);
-        const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
-        for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_, &odd_dash_fx_, &odd_dash_fy_, &odd_dash_t_})
-          std::fill(v->begin() + lo, v->begin() + hi, 0.0);
-      }
+    for (std::int64_t b = 0; b < nb; ++b) {
+      const std::size_t lo = static_cast<std::size_t>(b * kBlock);
+      const std::size_t hi = std::min<std::size_t>(lo + kBlock, n);
+      clear_acc(lo, hi);
+      if (dash)
+        for (auto* v : {&dash_fx_, &dash_fy_, &dash_t_})
+          std::fill(v->begin() + static_cast<std::ptrdiff_t>(lo),
+                    v->begin() + static_cast<std::ptrdiff_t>(hi), 0.0);
     }
+    for (std::int64_t parity = 0; parity < 2; ++parity) {
 #pragma omp for schedule(static)
-    for (std::int64_t b = 0; b < nbands; ++b)
-      pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
-    if (dash) {
-#pragma omp for schedule(static)
-      for (std::int64_t b = 0; b < nb; ++b) {
-        const std::int64_t lo = b * kBlock, hi = std::min<std::int64_t>(lo + kBlock, n);
-        for (std::int64_t q = lo; q < hi; ++q) {
-          dash_fx_[q] += odd_dash_fx_[q];
-          dash_fy_[q] += odd_dash_fy_[q];
-          dash_t_[q] += odd_dash_t_[q];
-        }
-      }
+      for (std::int64_t b = parity; b < nbands; b += 2)
+        pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
     }
   }
-  // The two sets of accumulators are added (and cleared) by the integration, which reads them
-  // anyway; the wall contacts add into the even set before that.
   for (const auto& e : block_scratch_) {
     acc_.friction += e[0];
     acc_.rolling += e[1];
   }
 }
 
-void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) {
+void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s, WallSum* walls) {
   const ContactConstants& c = bw_;
   const double dt = dt_;
   const bool dash = c.dashpots;
@@ -289,33 +340,40 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
   for (std::size_t k = k_lo; k < k_hi; ++k) {
     const std::int32_t q = wcon_.p[k];
     const Wall& wl = walls_[wcon_.w[k]];
-    const Vec2 xq{p_.x[q], p_.y[q]};
+    const double* __restrict rc = rec_.data() + kRecordSize * static_cast<std::size_t>(q);
+    const Vec2 xq{rc[kRecX], rc[kRecY]};
     const Vec2 cp = closest_point_on_segment(wl.a, wl.b, xq);
     const Vec2 d = xq - cp;
     const double d2 = norm2(d);
-    const double rq = p_.r[q];
+    const double rq = rc[kRecR];
     if (d2 > rq * rq || d2 == 0.0) {
       const double f0 = wcon_.fs[k], m0 = wcon_.moment[k];
-      e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
-      e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
+      if (f0 != 0.0 || m0 != 0.0) {      // (most open candidates have no springs: no divisions)
+        e_slip += 0.5 * f0 * f0 / c.ks;  // springs of an opened contact: lost to friction
+        e_roll += 0.5 * m0 * m0 / (c.ks * rq * rq);
+      }
       wcon_.fs[k] = wcon_.moment[k] = wcon_.fn[k] = 0.0;
-      wall_f_[k] = {0.0, 0.0};
-      wall_touch_[k] = 0;
       continue;
     }
     const double dist = std::sqrt(d2);
     const Vec2 nrm = (1.0 / dist) * d;
     ContactHistory h{wcon_.fs[k], wcon_.moment[k]};
-    const double m_eff = 1.0 / p_.inv_m[q];
-    const ContactResult res = evaluate_contact(c, nrm, rq - dist, p_.velocity(q) - wl.velocity, 0.0,
-                                               p_.w[q], 0.0, rq, rq, 1.0 / (rq * rq), m_eff, dt, h);
+    // The effective mass only with dashpots, 1 / Rbar^2 only with rolling resistance (the law
+    // reads them there only).
+    const double m_eff = dash ? 1.0 / rc[kRecInvM] : 0.0;
+    const double inv_r2 = c.rolling ? 1.0 / (rq * rq) : 0.0;
+    const ContactResult res =
+        evaluate_contact(c, nrm, rq - dist, Vec2{rc[kRecVx], rc[kRecVy]} - wl.velocity, 0.0,
+                         rc[kRecW], 0.0, rq, rq, inv_r2, m_eff, dt, h);
     wcon_.fs[k] = h.shear_force;
     wcon_.moment[k] = h.moment;
     wcon_.fn[k] = res.normal_force;
-    double* __restrict aq = acc_even_.data() + 4 * static_cast<std::size_t>(q);
-    aq[0] += res.force_on_j.x;
-    aq[1] += res.force_on_j.y;
-    aq[2] += res.torque_j;
+    const std::int64_t fx = to_fixed(res.force_on_j.x, fixed_.inv_force);
+    const std::int64_t fy = to_fixed(res.force_on_j.y, fixed_.inv_force);
+    std::int64_t* __restrict aq = fsum_.data() + 4 * static_cast<std::size_t>(q);
+    aq[0] += fx;
+    aq[1] += fy;
+    aq[2] += to_fixed(res.torque_j, fixed_.inv_torque);
     e_slip += res.slip_energy;
     e_roll += res.rolling_energy;
     if (dash) {
@@ -325,48 +383,46 @@ void Simulation::wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s) 
       // The wall side of the dashpot moves with the wall.
       e_dash += dot(res.dashpot_on_j, wl.velocity) * dt;
     }
-    wall_f_[k] = res.force_on_j;
-    wall_touch_[k] = res.normal_force > 0.0 ? 1 : 0;
+    WallSum& ws = walls[wcon_.w[k]];
+    ws.fx += fx;
+    ws.fy += fy;
+    ws.touching += res.normal_force > 0.0 ? 1 : 0;
   }
   s.wall_slip += e_slip;
   s.wall_roll += e_roll;
   s.wall_dash += e_dash;
 }
 
-void Simulation::sum_wall_resultants() {
-  // Per block of particles, contacts in order from zero, then the blocks in order (a block
-  // without contacts adds zero, which changes no sum): the same bits for any thread count and
-  // for both ways of stepping.
-  const std::size_t nw = walls_.size();
-  std::vector<WallPartial> part(nw);
-  for (auto& wl : walls_) {
-    wl.force = {0.0, 0.0};
-    wl.contacts = 0;
-    wl.stiffness = 0.0;
+void Simulation::reserve_wall_slots(std::size_t slots) {
+  // Whole cache lines per slot (two WallSums a line), and one line between slots.
+  wall_stride_ = (walls_.size() + 1) / 2 * 2 + 2;
+  if (wall_part_.size() < slots * wall_stride_) wall_part_.resize(slots * wall_stride_);
+}
+
+Simulation::WallSum* Simulation::wall_slot(std::size_t s) {
+  WallSum* w = wall_part_.data() + s * wall_stride_;
+  std::fill(w, w + walls_.size(), WallSum{});
+  return w;
+}
+
+void Simulation::sum_wall_resultants(std::size_t slots) {
+  // Exact sums of the contacts' fixed-point forces (the particles received the same integers):
+  // the same bits whatever the slots (threads, blocks) and the order of the contacts.
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    WallSum t;
+    for (std::size_t k = 0; k < slots; ++k) {
+      const WallSum& p = wall_part_[k * wall_stride_ + w];
+      t.fx += p.fx;
+      t.fy += p.fy;
+      t.touching += p.touching;
+    }
+    Wall& wl = walls_[w];
+    // The force of the particles on the wall: minus the wall's force on them.
+    wl.force = {-static_cast<double>(t.fx) * fixed_.q_force,
+                -static_cast<double>(t.fy) * fixed_.q_force};
+    wl.contacts = static_cast<int>(t.touching);
+    wl.stiffness = static_cast<double>(t.touching) * bw_.kn;
   }
-  const auto flush = [&] {
-    for (std::size_t w = 0; w < nw; ++w) {
-      walls_[w].force = walls_[w].force + part[w].force;
-      walls_[w].contacts += part[w].contacts;
-      walls_[w].stiffness += part[w].stiffness;
-      part[w] = WallPartial{};
-    }
-  };
-  std::int64_t block = -1;
-  for (std::size_t k = 0; k < wcon_.size(); ++k) {
-    const std::int64_t bk = wcon_.p[k] / kBlock;
-    if (bk != block) {
-      if (block >= 0) flush();
-      block = bk;
-    }
-    WallPartial& wp = part[wcon_.w[k]];
-    wp.force = wp.force - wall_f_[k];
-    if (wall_touch_[k]) {
-      ++wp.contacts;
-      wp.stiffness += bw_.kn;
-    }
-  }
-  if (block >= 0) flush();
 }
 
 void Simulation::compute_wall_forces() {
@@ -375,8 +431,7 @@ void Simulation::compute_wall_forces() {
   // per block and the blocks added in order: the same bits for any thread count.
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
-  wall_f_.resize(wcon_.size());
-  wall_touch_.resize(wcon_.size());
+  reserve_wall_slots(static_cast<std::size_t>(nb));
   std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1 && wcon_.size() > 0)
   for (std::int64_t b = 0; b < nb; ++b) {
@@ -386,9 +441,9 @@ void Simulation::compute_wall_forces() {
         std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_lo) - wcon_.p.begin());
     const auto k_hi = static_cast<std::size_t>(
         std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
-    wall_contacts(k_lo, k_hi, sums[b]);
+    wall_contacts(k_lo, k_hi, sums[b], wall_slot(static_cast<std::size_t>(b)));
   }
-  sum_wall_resultants();
+  sum_wall_resultants(static_cast<std::size_t>(nb));
   for (const auto& e : sums) {
     acc_.friction += e.wall_slip;
     acc_.rolling += e.wall_roll;
@@ -421,85 +476,30 @@ double lane_sum(const double* __restrict v, std::int64_t lo, std::int64_t hi) {
 }  // namespace
 
 void Simulation::integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s) {
-  const double dt = dt_;
-  const double alpha = params_.local_damping;
-  const Vec2 g = params_.gravity;
-  const bool gravity = g.x != 0.0 || g.y != 0.0;
-  const double grav_density = params_.density * std::numbers::pi;  // gravitational mass / R^2
-  double* __restrict x = p_.x.data();
-  double* __restrict y = p_.y.data();
-  double* __restrict vx = p_.vx.data();
-  double* __restrict vy = p_.vy.data();
-  double* __restrict w = p_.w.data();
-  double* __restrict th = p_.theta.data();
-  double* __restrict fx = p_.fx.data();
-  double* __restrict fy = p_.fy.data();
-  double* __restrict tq = p_.t.data();
-  double* __restrict ae = acc_even_.data();
-  double* __restrict ao = acc_odd_.data();
-  double* __restrict rc = rec_.data();
-  const double* __restrict r = p_.r.data();
-  const double* __restrict inv_m = p_.inv_m.data();
-  const double* __restrict inv_i = p_.inv_i.data();
-  const double* __restrict xr = x_ref_.data();
-  const double* __restrict yr = y_ref_.data();
   // Per-particle energy increments of this range, summed below: on the stack, so they stay in
   // the L1 cache.
   alignas(64) double damp_block[kBlock], grav_block[kBlock];
-  double* __restrict e_damp = damp_block;
-  double* __restrict e_grav = grav_block;
-  double d2max = 0.0;  // a max does not depend on the order: safe to vectorise
-#pragma omp simd reduction(max : d2max)
-  for (std::int64_t q = lo; q < hi; ++q) {
-    // Gravity joins the contact forces (part of the unbalanced force that damping acts on).
-    const double mg = gravity ? grav_density * r[q] * r[q] : 0.0;
-    const double gx = mg * g.x, gy = mg * g.y;
-    // Contact forces: the even set (pair and wall contacts) plus the odd set, both cleared
-    // for the next step.
-    const double fxq = (ae[4 * q] + ao[4 * q]) + gx;
-    const double fyq = (ae[4 * q + 1] + ao[4 * q + 1]) + gy;
-    const double tqq = ae[4 * q + 2] + ao[4 * q + 2];
-    for (int c = 0; c < 4; ++c) ae[4 * q + c] = ao[4 * q + c] = 0.0;
-    fx[q] = fxq;
-    fy[q] = fyq;
-    tq[q] = tqq;
-    const double vx0 = vx[q], vy0 = vy[q], w0 = w[q];
-    const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
-    const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
-    const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
-    const double vx1 = vx0 + (fxq + dfx) * inv_m[q] * dt;
-    const double vy1 = vy0 + (fyq + dfy) * inv_m[q] * dt;
-    const double w1 = w0 + (tqq + dtq) * inv_i[q] * dt;
-    vx[q] = vx1;
-    vy[q] = vy1;
-    w[q] = w1;
-    const double x1 = x[q] + vx1 * dt, y1 = y[q] + vy1 * dt;
-    x[q] = x1;
-    y[q] = y1;
-    th[q] += w1 * dt;
-    // Work of the damping and gravity forces over the step with the mean velocity, which
-    // makes the kinetic-energy balance of the centred scheme exact.
-    e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-    e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
-    const double ddx = x1 - xr[q], ddy = y1 - yr[q];
-    const double dd = ddx * ddx + ddy * ddy;
-    d2max = d2max > dd ? d2max : dd;
-  }
-  // The contact loop's copy of these particles, while they are in the cache.
-  pack_particle_records(rc, x, y, r, vx, vy, w, lo, hi);
-  s.damp += lane_sum(e_damp, 0, hi - lo);
-  if (gravity) s.grav += lane_sum(e_grav, 0, hi - lo);
-  s.d2max = std::max(s.d2max, d2max);
+  const IntegrateData d = integrate_data();
+  double d2max = s.d2max;  // a max does not depend on the order
+  integrate_simd(d, lo, hi, damp_block, grav_block, d2max);
+  s.damp += lane_sum(damp_block, 0, hi - lo);
+  if (d.g.x != 0.0 || d.g.y != 0.0) s.grav += lane_sum(grav_block, 0, hi - lo);
+  s.d2max = d2max;
 }
 
 void Simulation::integrate() {
+  if (records_stale_) pack_records();  // a controller changed the particles
   const std::size_t n = p_.size();
   const std::int64_t nb = num_blocks(n);
   const double dt = dt_;
+  const auto vel = [&](std::size_t q, int f) { return rec_[kRecordSize * q + f]; };
   if (dashpots_) {  // keep the old velocities for the dashpot work (collision tests only)
-    vx_old_ = p_.vx;
-    vy_old_ = p_.vy;
-    w_old_ = p_.w;
+    for (auto* v : {&vx_old_, &vy_old_, &w_old_}) v->resize(n);
+    for (std::size_t q = 0; q < n; ++q) {
+      vx_old_[q] = vel(q, kRecVx);
+      vy_old_[q] = vel(q, kRecVy);
+      w_old_[q] = vel(q, kRecW);
+    }
   }
   std::vector<BandSums> sums(nb);
 #pragma omp parallel for schedule(static) if (nb > 1)
@@ -515,15 +515,16 @@ void Simulation::integrate() {
     // velocities before and after the update, recovered from the position change).
     double e = 0.0;
     for (std::size_t q = 0; q < n; ++q) {
-      e -= dash_fx_[q] * (p_.vx[q] + vx_old_[q]) * 0.5 * dt +
-           dash_fy_[q] * (p_.vy[q] + vy_old_[q]) * 0.5 * dt +
-           dash_t_[q] * (p_.w[q] + w_old_[q]) * 0.5 * dt;
+      e -= dash_fx_[q] * (vel(q, kRecVx) + vx_old_[q]) * 0.5 * dt +
+           dash_fy_[q] * (vel(q, kRecVy) + vy_old_[q]) * 0.5 * dt +
+           dash_t_[q] * (vel(q, kRecW) + w_old_[q]) * 0.5 * dt;
     }
     acc_.dashpot += e;
   }
+  view_stale_ = forces_valid_ = true;
 }
 
-void Simulation::finish_band(std::size_t band, BandSums& s) {
+void Simulation::finish_band(std::size_t band, BandSums& s, WallSum* walls) {
   const std::size_t n = p_.size();
   const auto p_lo = static_cast<std::int64_t>(band * band_);
   const auto p_hi = static_cast<std::int64_t>(std::min(n, (band + 1) * band_));
@@ -533,7 +534,7 @@ void Simulation::finish_band(std::size_t band, BandSums& s) {
       std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
   BandSums sums;  // summed here, stored once
   sums.pair = s.pair;
-  wall_contacts(k_lo, k_hi, sums);
+  wall_contacts(k_lo, k_hi, sums, walls);
   for (std::int64_t lo = p_lo; lo < p_hi; lo += kBlock)
     integrate_range(lo, std::min(lo + kBlock, p_hi), sums);
   s = sums;
@@ -591,20 +592,21 @@ void Simulation::balance_bands(int threads) {
 int Simulation::prepare_pass(int max_threads) {
   const std::size_t n = p_.size();
   dashpots_ = false;
-  for (auto* v : {&acc_even_, &acc_odd_})
-    if (v->size() != 4 * n) v->assign(4 * n, 0.0);
-  if (records_stale_) pack_records();
-  wall_f_.resize(wcon_.size());
-  wall_touch_.resize(wcon_.size());
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
+  // At most one thread per band, so that every thread has a run.
+  const int threads = static_cast<int>(std::min<std::int64_t>(std::max(max_threads, 1), nbands));
+  // The particles' rows and a spill block per run boundary (cleared by their writers).
+  const std::size_t rows = n + static_cast<std::size_t>(threads - 1) * band_;
+  if (fsum_.size() < 4 * rows) fsum_.resize(4 * rows, 0);
+  if (records_stale_) pack_records();
+  reserve_wall_slots(static_cast<std::size_t>(threads));
   // Each band's sums are written by the thread that owns the band (pair_band, finish_band), not
   // cleared here: the lines stay in that thread's cache.
   band_sums_.resize(static_cast<std::size_t>(nbands));
-  pass_base_ = kernel_data();  // pair_band picks the accumulators
+  pass_base_ = kernel_data();
   pass_base_.rec = rec_.data();
   pass_nbands_ = nbands;
-  // At most one thread per band, so that every thread has a run.
-  const int threads = static_cast<int>(std::min<std::int64_t>(std::max(max_threads, 1), nbands));
+  reach_ = pair_reach();
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
   if (busy_.size() < kLine * static_cast<std::size_t>(threads))
@@ -622,16 +624,33 @@ void Simulation::sweep_run(int t, int nt) {
   const bool own_split = cuts_.size() == static_cast<std::size_t>(nt) + 1;  // else an even split
   const std::int64_t b0 = own_split ? cuts_[t] : nbands * t / nt;
   const std::int64_t b1 = own_split ? cuts_[t + 1] : nbands * (t + 1) / nt;
+  WallSum* const walls = wall_slot(static_cast<std::size_t>(t));  // this run's wall sums
   // The run is swept downwards: pair(b) completes band b + 1 (its contacts and band b's are
   // then evaluated), which is finished at once. The run's top band is evaluated first, which
-  // is what the next run waits for to finish its bottom band, at its end.
+  // is what the next run waits for to finish its bottom band, at its end. Each band's
+  // accumulators are cleared just before its own contacts add to them (the band above writes
+  // none of its particles); the top band writes the next run's particles into this run's
+  // spill block, which the next run adds when it finishes its bottom band.
+  const std::size_t n = p_.size(), band = band_;
+  const auto band_lo = [&](std::int64_t b) { return static_cast<std::size_t>(b) * band; };
+  const auto band_hi = [&](std::int64_t b) { return std::min(n, band_lo(b) + band); };
+  const std::size_t spill = n + static_cast<std::size_t>(t) * band;  // this run's spill rows
   for (std::int64_t b = b1 - 1; b >= b0; --b) {
     BandSums& s = band_sums_[static_cast<std::size_t>(b)];
-    pair_band(pass_base_, static_cast<std::size_t>(b), s.pair);
+    clear_acc(band_lo(b), band_hi(b));
+    if (b + 1 == b1 && t + 1 < nt) {
+      clear_acc(spill, spill + (band_hi(b1) - band_lo(b1)));
+      const auto split = static_cast<std::int32_t>(band_lo(b1));
+      pair_band(pass_base_, static_cast<std::size_t>(b), s.pair, split,
+                static_cast<std::int32_t>(spill) - split);
+    } else {
+      pair_band(pass_base_, static_cast<std::size_t>(b), s.pair);
+    }
     if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
       std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
     if (b + 1 < b1)
-      finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)]);
+      finish_band(static_cast<std::size_t>(b + 1), band_sums_[static_cast<std::size_t>(b + 1)],
+                  walls);
   }
   // The bottom band also takes contributions from the top band of the run below.
   if (t > 0) {
@@ -640,8 +659,13 @@ void Simulation::sweep_run(int t, int nt) {
     for (int spins = 0; prev.load(std::memory_order_acquire) < pass;)
       spin_or_yield(spins, SpinBarrier::kSpins);
     waited = std::chrono::duration<double>(Clock::now() - w0).count();
+    // The run below wrote its contacts' share of the bottom band's particles to its spill rows.
+    std::int64_t* __restrict a = fsum_.data() + 4 * band_lo(b0);
+    const std::int64_t* __restrict from = fsum_.data() + 4 * (spill - band);
+    const std::size_t m = 4 * (band_hi(b0) - band_lo(b0));
+    for (std::size_t k = 0; k < m; ++k) a[k] += from[k];
   }
-  finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)]);
+  finish_band(static_cast<std::size_t>(b0), band_sums_[static_cast<std::size_t>(b0)], walls);
   const double worked = std::chrono::duration<double>(Clock::now() - start).count() - waited;
   run_work_[kLine * t] = worked;
   if (timers_on_) busy_[kLine * t] += worked;
@@ -657,19 +681,26 @@ void Simulation::close_pass(int threads) {
     acc_.friction += e.wall_slip;
     acc_.rolling += e.wall_roll;
   }
-  sum_wall_resultants();
+  sum_wall_resultants(static_cast<std::size_t>(threads));
   for (const auto& e : band_sums_) {
     acc_.local_damping += e.damp;
     acc_.gravity_work += e.grav;
     max_disp2_ = std::max(max_disp2_, e.d2max);
   }
+  view_stale_ = forces_valid_ = true;
 }
 
 void Simulation::fused_forces_and_motion() {
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point s0 = Clock::now();
   const int threads = prepare_pass(omp_get_max_threads());
+  Clock::time_point s1 = Clock::now();
 #pragma omp parallel num_threads(threads) if (threads > 1)
   sweep_run(omp_get_thread_num(), omp_get_num_threads());
+  const Clock::time_point s2 = Clock::now();
   close_pass(threads);
+  if (timers_on_)
+    timers_[3] += std::chrono::duration<double>((s1 - s0) + (Clock::now() - s2)).count();
 }
 
 std::vector<double> Simulation::thread_busy() const {
@@ -710,6 +741,11 @@ void Simulation::end_step(bool controllers) {
 }
 
 void Simulation::step() {
+  step_once();
+  sync_view();
+}
+
+void Simulation::step_once() {
   begin_step();
   using Clock = std::chrono::steady_clock;
   const auto t1 = Clock::now();
@@ -739,7 +775,7 @@ void Simulation::run(std::int64_t steps) {
   std::int64_t done = 0;
   while (done < steps) {
     if (!fused() || max_threads < 2) {
-      step();
+      step_once();
       ++done;
       continue;
     }
@@ -767,6 +803,7 @@ void Simulation::run(std::int64_t steps) {
         sweep_run(t, team);
         barrier.wait();
         if (t == 0) {
+          const Clock::time_point s0 = Clock::now();
           close_pass(team);
           if (timers_on_) timers_[4] += std::chrono::duration<double>(Clock::now() - t1).count();
           end_step(true);
@@ -777,12 +814,14 @@ void Simulation::run(std::int64_t steps) {
             prepare_pass(team);
             t1 = Clock::now();
           }
+          if (timers_on_) timers_[3] += std::chrono::duration<double>(Clock::now() - s0).count();
         }
         barrier.wait();
         if (!more) break;
       }
     }
   }
+  sync_view();
 }
 
 Simulation::NeighborState Simulation::neighbor_state() const {
@@ -814,6 +853,7 @@ void Simulation::restore_neighbor_state(const NeighborState& s) {
 }
 
 double Simulation::kinetic_energy() const {
+  sync_view();
   double e = 0.0;
   for (std::size_t k = 0; k < p_.size(); ++k) {
     e += 0.5 * (p_.vx[k] * p_.vx[k] + p_.vy[k] * p_.vy[k]) / p_.inv_m[k] +
@@ -855,6 +895,7 @@ EnergyBudget Simulation::energy() const {
 }
 
 double Simulation::unbalanced_force_ratio() const {
+  sync_view();
   double fsum = 0.0, csum = 0.0;
   std::size_t nc = 0;
   for (std::size_t k = 0; k < p_.size(); ++k) fsum += std::hypot(p_.fx[k], p_.fy[k]);
@@ -873,6 +914,7 @@ double Simulation::unbalanced_force_ratio() const {
 }
 
 std::uint64_t Simulation::state_hash() const {
+  sync_view();
   Fnv f;
   for (const auto* v : {&p_.x, &p_.y, &p_.vx, &p_.vy, &p_.w, &p_.theta, &p_.r}) f.vec(*v);
   f.vec(p_.id);
@@ -888,6 +930,48 @@ std::uint64_t Simulation::state_hash() const {
     f.bytes(&wl.a, sizeof(Vec2));
     f.bytes(&wl.b, sizeof(Vec2));
     f.bytes(&wl.velocity, sizeof(Vec2));
+  }
+  f.bytes(&time_, sizeof(time_));
+  return f.h;
+}
+
+std::uint64_t Simulation::canonical_state_hash() const {
+  sync_view();
+  Fnv f;
+  const std::vector<std::int32_t> by_id = index_by_id();
+  for (const std::int32_t q : by_id) {
+    if (q < 0) continue;
+    const double v[] = {p_.x[q], p_.y[q], p_.vx[q], p_.vy[q], p_.w[q], p_.theta[q], p_.r[q]};
+    f.bytes(&p_.id[q], sizeof(std::int64_t));
+    f.bytes(v, sizeof v);
+  }
+  // Touching contacts by (lower id, higher id); the moment is +M on the contact's i, so it
+  // changes sign when i has the higher id.
+  struct Keyed {
+    std::int64_t a, b;
+    double fs, moment, fn;
+  };
+  std::vector<Keyed> c;
+  for (std::size_t k = 0; k < pairs_.size(); ++k) {
+    if (!(pairs_.fn[k] > 0.0)) continue;
+    const std::int64_t a = p_.id[pairs_.i[k]], b = p_.id[pairs_.j[k]];
+    const bool swap = a > b;
+    c.push_back({swap ? b : a, swap ? a : b, pairs_.fs[k],
+                 swap ? 0.0 - pairs_.moment[k] : pairs_.moment[k], pairs_.fn[k]});
+  }
+  for (std::size_t k = 0; k < wcon_.size(); ++k) {
+    if (!(wcon_.fn[k] > 0.0)) continue;
+    // Wall contacts: the wall as a negative second key.
+    c.push_back({p_.id[wcon_.p[k]], -1 - wcon_.w[k], wcon_.fs[k], wcon_.moment[k], wcon_.fn[k]});
+  }
+  std::sort(c.begin(), c.end(),
+            [](const Keyed& x, const Keyed& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+  for (const Keyed& e : c) f.bytes(&e, sizeof e);
+  for (const auto& wl : walls_) {
+    f.bytes(&wl.a, sizeof(Vec2));
+    f.bytes(&wl.b, sizeof(Vec2));
+    f.bytes(&wl.velocity, sizeof(Vec2));
+    f.bytes(&wl.force, sizeof(Vec2));
   }
   f.bytes(&time_, sizeof(time_));
   return f.h;
