@@ -56,7 +56,7 @@ struct CaseConfig {
   double servo_max_speed = 0.05;    ///< platen speed cap [m/s]
   double lateral_gain = 0.8;        ///< alpha_s of the side walls (servo confinement) [-]
   double lateral_max_speed = 0.05;  ///< side wall speed cap [m/s]
-  double timestep_safety = 0.3;     ///< dt = safety * critical step [-]
+  double timestep_safety = 0.45;    ///< dt = safety * critical step [-] (docs/timestep.md)
   double max_particle_speed = 1.0;  ///< any faster particle means an unphysical state [m/s]
   OutputParams output{};
 };

@@ -33,7 +33,7 @@ struct SpecimenParams {
   double preparation_friction = 0.1;        ///< mu during expansion and equilibration [-]
   double equilibrium_ratio = 1e-3;          ///< unbalanced-force ratio ending the equilibration
   std::int64_t max_equilibrium_steps = 200000;
-  double timestep_safety = 0.3;  ///< dt = safety * critical step [-]
+  double timestep_safety = 0.45;  ///< dt = safety * critical step [-] (docs/timestep.md)
 };
 
 struct SpecimenReport {

@@ -69,9 +69,10 @@ refused box_height_1e308 "implies about inf disks, more than the limit of 4e+06"
 printf '{"sample": {"gradation_mm": [[0.0009, 0], [0.001, 100]]}}\n' > g1e9.json
 refused gradation_1e9_disks "implies about 1.08e+09 disks" out_g1e9 -- \
   "$dem" run g1e9.json --out out_g1e9 --quiet
-# 2 mm of shear at 6 nm/s with a step of 3.4e-7 s (the coarse sand's smallest disk): 1e12 steps.
+# 2 mm of shear at 6 nm/s with a step of 5.1e-7 s (safety 0.45, the coarse sand's smallest disk):
+# 6.5e11 steps.
 case_file s1e12 '"shear": {"speed": 6e-9}'
-refused shear_1e12_steps "/shear: displacement 0.002 m at 6e-09 m/s with a time step of about 3.4e-07 s: implies about 9.8e+11 time steps, more than the limit of 1e+09" \
+refused shear_1e12_steps "/shear: displacement 0.002 m at 6e-09 m/s with a time step of about 5.1e-07 s: implies about 6.54e+11 time steps, more than the limit of 1e+09" \
   out_s1e12 -- "$dem" run s1e12.json --out out_s1e12 --quiet
 case_file cons '"consolidation": {"max_steps": 1e12}'
 refused consolidation_max_steps "/consolidation/max_steps: implies about 1e+12 time steps" \
@@ -94,12 +95,12 @@ refused placement_grid "the placement grid of the box (cells of 7e-07 m: placeme
 # The limits are settable: with --max-steps 2e12, 1e12 steps of shear pass the step bound (the
 # case is then refused for a bound checked after it, so that nothing runs).
 case_file s1e12map '"shear": {"speed": 6e-9}, "output": {"map_nx": 100000, "map_ny": 100000}'
-refused steps_bound_first "implies about 9.8e+11 time steps" out_s1e12map -- \
+refused steps_bound_first "implies about 6.54e+11 time steps" out_s1e12map -- \
   "$dem" run s1e12map.json --out out_s1e12map --quiet
 refused raised_steps_limit "porosity_map.csv (2 states x map_nx x map_ny)" out_s1e12map -- \
   "$dem" run s1e12map.json --out out_s1e12map --quiet --max-steps 2e12
 # A box of 6000 m with --max-particles 2e9 passes the disk bound (then the snapshot bound).
-refused raised_particle_limit "peak.h5, rewritten at each new peak (rows x disks): implies writing about 9.83e+13 bytes" \
+refused raised_particle_limit "peak.h5, rewritten at each new peak (rows x disks): implies writing about 9.78e+13 bytes" \
   out_h6000b -- "$dem" run h6000.json --out out_h6000b --quiet --max-particles 2e9
 
 # --- scenes ---------------------------------------------------------------------------------------
