@@ -26,6 +26,7 @@
 #include <fmt/format.h>
 
 #include "direct_shear.hpp"
+#include "envelope.hpp"
 #include "json_input.hpp"
 #include "progress.hpp"
 #include "provenance.hpp"
@@ -593,6 +594,24 @@ int study_collect(const StudyOptions& o) {
       if (k == 2) break;
     }
   }
+  // envelope.csv: the Mohr-Coulomb envelopes over the normal stresses (envelope.hpp); a stale
+  // one goes when the study no longer has them.
+  const std::string no_envelope = envelope_unavailable(s);
+  std::size_t envelopes = 0;
+  if (no_envelope.empty()) {
+    const std::vector<Envelope> env = study_envelopes(s, summaries, dir);
+    write_file_atomic((dir / "envelope.csv").string(), envelope_csv(s, env));
+    write_file_atomic((dir / "envelope_points.csv").string(), envelope_points_csv(s, env));
+    envelopes = env.size();
+    for (const auto& e : env)
+      if (!e.peak.fitted)
+        std::printf(
+            "collect: envelope %s: fewer than three normal stresses with a summary; no fit\n",
+            e.group.c_str());
+  } else {
+    for (const char* f : {"envelope.csv", "envelope_points.csv"}) fs::remove(dir / f);
+    if (!o.quiet) std::printf("collect: no envelope.csv: %s\n", no_envelope.c_str());
+  }
   if (!missing.empty()) {
     std::string list;
     for (std::size_t k = 0; k < missing.size() && k < 20; ++k) list += (k ? ", " : "") + missing[k];
@@ -605,9 +624,10 @@ int study_collect(const StudyOptions& o) {
   if (!o.quiet)
     std::printf(
         "collected %zu of %zu cases (%zu cells x %d replicate%s) into %s (summary.csv, "
-        "cells.csv, %d pivot tables, timeseries/)\n",
+        "cells.csv, %d pivot tables, %stimeseries/)\n",
         summaries.size(), s.cases.size(), cells.size(), s.replicates, s.replicates == 1 ? "" : "s",
-        dir.c_str(), pivots);
+        dir.c_str(), pivots,
+        no_envelope.empty() ? fmt::format("envelope.csv ({} envelopes), ", envelopes).c_str() : "");
   return 0;
 }
 

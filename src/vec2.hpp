@@ -1,7 +1,8 @@
 #pragma once
-// A plain 2D vector for the hot loops. Eigen is used where linear algebra pays (fabric tensors);
-// inside the contact kernel a trivially copyable pair of doubles keeps the code obvious and lets
-// the compiler keep everything in registers.
+// A plain 2D vector for the hot loops: inside the contact kernel a trivially copyable pair of
+// doubles keeps the code obvious and lets the compiler keep everything in registers. (The fabric
+// tensors are 2 x 2 and solved in closed form, measurements.cpp; Eigen serves the least squares
+// with covariance of the strength envelopes and the calibration, envelope.cpp.)
 #include <cmath>
 
 namespace gs {
