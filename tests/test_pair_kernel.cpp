@@ -2,14 +2,18 @@
 // bit for bit, on random contacts: touching and open, sticking and sliding, rolling springs
 // within and at their cap, ranges of every length modulo 8. The scalar loop itself is checked
 // against the exact physics cases in test_physics.cpp; this test pins the vector one to it.
+// The fixed-point force sums: the same bits in any order of the contacts, and within half a
+// quantum per contact of the floating-point sum.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
+#include <numeric>
 #include <random>
 #include <vector>
 
 #include "aligned.hpp"
+#include "integrator.hpp"
 #include "pair_kernel.hpp"
 
 namespace gs {
@@ -19,8 +23,8 @@ struct Scene {
   std::vector<double> x, y, vx, vy, w, r, inv_m;
   std::vector<std::int32_t> ci, cj;
   std::vector<double> fs, moment, fn, rbar, inv_rbar2;
-  AlignedDoubles acc;
-  AlignedDoubles rec;  // (x, y, r, 0, vx, vy, w, 0) per particle, as the engine packs them
+  AlignedInt64 acc;    // fixed point, 4 per particle
+  AlignedDoubles rec;  // (x, y, r, 1/m, vx, vy, w, 1/I) per particle, as the engine keeps them
 };
 
 Scene random_scene(std::size_t n, std::size_t contacts, unsigned seed) {
@@ -68,7 +72,7 @@ Scene random_scene(std::size_t n, std::size_t contacts, unsigned seed) {
     s.rbar.push_back(s.r[i] * s.r[j] / rsum);
     s.inv_rbar2.push_back(1.0 / (s.rbar.back() * s.rbar.back()));
   }
-  s.acc.assign(4 * n, 0.0);
+  s.acc.assign(4 * n, 0);
   return s;
 }
 
@@ -81,17 +85,10 @@ PairKernelData bind(Scene& s, bool rolling) {
   d.fn = s.fn.data();
   d.rbar = s.rbar.data();
   d.inv_rbar2 = s.inv_rbar2.data();
-  d.x = s.x.data();
-  d.y = s.y.data();
-  d.vx = s.vx.data();
-  d.vy = s.vy.data();
-  d.w = s.w.data();
-  d.r = s.r.data();
-  d.inv_m = s.inv_m.data();
   d.acc = s.acc.data();
   s.rec.assign(8 * s.x.size(), 0.0);
   for (std::size_t q = 0; q < s.x.size(); ++q) {
-    const double row[8] = {s.x[q], s.y[q], s.r[q], 0.0, s.vx[q], s.vy[q], s.w[q], 0.0};
+    const double row[8] = {s.x[q], s.y[q], s.r[q], s.inv_m[q], s.vx[q], s.vy[q], s.w[q], 0.5};
     std::copy(row, row + 8, s.rec.begin() + static_cast<std::ptrdiff_t>(8 * q));
   }
   d.rec = s.rec.data();
@@ -102,6 +99,7 @@ PairKernelData bind(Scene& s, bool rolling) {
   p.rolling_friction = rolling ? 0.3 : 0.0;
   d.c = ContactConstants::from(p);
   d.dt = 1.7e-7;
+  d.fixed = FixedPoint::for_contacts(p.normal_stiffness, 2e-4);
   return d;
 }
 
@@ -155,22 +153,38 @@ TEST(PairKernel, SimdGivesTheScalarBitsOnRandomContacts) {
 }
 
 TEST(PairKernel, RecordsHoldEachParticlesStateInOneCacheLine) {
-  // Every field of every record, for ranges that start on a multiple of 8 and end anywhere (the
-  // vector transpose and the scalar tail), and nothing outside the range touched.
+  // Every field of every record, and nothing outside the range touched; unpacking gives the
+  // particles back.
   const Scene s = random_scene(64, 40, 3);
+  Particles p;
+  for (std::size_t q = 0; q < 64; ++q)
+    p.push_back(s.x[q], s.y[q], s.r[q], s.vx[q], s.vy[q], s.w[q]);
+  for (std::size_t q = 0; q < 64; ++q) {
+    p.inv_m[q] = s.inv_m[q];
+    p.inv_i[q] = 2.0 * s.inv_m[q] / (s.r[q] * s.r[q]);
+  }
   for (const std::int64_t hi : {8, 13, 16, 31, 64}) {
     AlignedDoubles rec(8 * 64, -1.0);
-    pack_particle_records(rec.data(), s.x.data(), s.y.data(), s.r.data(), s.vx.data(), s.vy.data(),
-                          s.w.data(), 8, hi);
+    pack_particle_records(rec.data(), p, 5, hi);
     for (std::int64_t q = 0; q < 64; ++q) {
       const double* row = rec.data() + 8 * q;
-      if (q < 8 || q >= hi) {
+      if (q < 5 || q >= hi) {
         for (int c = 0; c < 8; ++c) ASSERT_EQ(row[c], -1.0) << "record " << q << " written";
         continue;
       }
-      const double want[8] = {s.x[q], s.y[q], s.r[q], 0.0, s.vx[q], s.vy[q], s.w[q], 0.0};
+      const double want[8] = {p.x[q],  p.y[q],  p.r[q], p.inv_m[q],
+                              p.vx[q], p.vy[q], p.w[q], p.inv_i[q]};
       for (int c = 0; c < 8; ++c)
         ASSERT_TRUE(same_bits(row[c], want[c])) << "record " << q << " field " << c;
+    }
+    Particles back = p;
+    for (auto* v : {&back.x, &back.y, &back.vx, &back.vy, &back.w}) v->assign(64, 0.0);
+    unpack_particle_records(rec.data(), back, 5, hi);
+    for (std::int64_t q = 5; q < hi; ++q) {
+      ASSERT_TRUE(same_bits(back.x[q], p.x[q]) && same_bits(back.y[q], p.y[q]) &&
+                  same_bits(back.vx[q], p.vx[q]) && same_bits(back.vy[q], p.vy[q]) &&
+                  same_bits(back.w[q], p.w[q]))
+          << q;
     }
   }
 }
@@ -204,11 +218,185 @@ TEST(PairKernel, ScalarLoopSumsForcesAsEvaluateContact) {
   double fmax = 0.0;
   for (double f : fx) fmax = std::max(fmax, std::fabs(f));
   ASSERT_GT(fmax, 0.0);
+  // Each contact's components are rounded once to a multiple of the quantum q (half a quantum at
+  // most), a particle has a few contacts, and the reference sums round too (1e-12 relative).
+  const FixedPoint& fp = d.fixed;
   for (std::size_t q = 0; q < 300; ++q) {
-    EXPECT_NEAR(s.acc[4 * q], fx[q], 1e-12 * fmax);
-    EXPECT_NEAR(s.acc[4 * q + 1], fy[q], 1e-12 * fmax);
-    EXPECT_NEAR(s.acc[4 * q + 2], t[q], 1e-12 * fmax * 2e-4);
-    EXPECT_EQ(s.acc[4 * q + 3], 0.0);
+    EXPECT_NEAR(static_cast<double>(s.acc[4 * q]) * fp.q_force, fx[q],
+                8 * fp.q_force + 1e-12 * fmax);
+    EXPECT_NEAR(static_cast<double>(s.acc[4 * q + 1]) * fp.q_force, fy[q],
+                8 * fp.q_force + 1e-12 * fmax);
+    EXPECT_NEAR(static_cast<double>(s.acc[4 * q + 2]) * fp.q_torque, t[q],
+                8 * fp.q_torque + 1e-12 * fmax * 2e-4);
+    EXPECT_EQ(s.acc[4 * q + 3], 0);
+  }
+}
+
+TEST(PairKernel, FixedPointQuantaFollowTheLargestContactForce) {
+  // F_max = k_n 2 R_max lies in [2^54, 2^55) quanta; the torque quantum follows F_max R_max.
+  for (const double kn : {1.5e8, 1e5, 3e11}) {
+    for (const double rmax : {1.75e-4, 1e-2, 3e-6}) {
+      const FixedPoint f = FixedPoint::for_contacts(kn, rmax);
+      const double fmax = kn * 2.0 * rmax;
+      EXPECT_GE(fmax / f.q_force, 0x1p54) << kn << " " << rmax;
+      EXPECT_LT(fmax / f.q_force, 0x1p55) << kn << " " << rmax;
+      EXPECT_GE(fmax * rmax / f.q_torque, 0x1p54);
+      EXPECT_LT(fmax * rmax / f.q_torque, 0x1p55);
+      EXPECT_EQ(f.q_force * f.inv_force, 1.0);
+      EXPECT_EQ(f.q_torque * f.inv_torque, 1.0);
+      // The quantum is below the rounding of the overlap: k_n ulp(R_max).
+      const double kn_ulp = kn * (std::nextafter(rmax, 1.0) - rmax);
+      EXPECT_LT(f.q_force, kn_ulp);
+      EXPECT_GT(f.q_force, 0.25 * kn_ulp);
+    }
+  }
+  // Rounding to nearest, ties to even, and symmetric: -v gives minus the integer of v.
+  EXPECT_EQ(to_fixed(2.5, 1.0), 2);
+  EXPECT_EQ(to_fixed(3.5, 1.0), 4);
+  EXPECT_EQ(to_fixed(-2.5, 1.0), -2);
+  EXPECT_EQ(to_fixed(1.25, 4.0), 5);
+  const FixedPoint none = FixedPoint::for_contacts(0.0, 1e-3);  // no stiffness: the defaults
+  EXPECT_EQ(none.q_force, 0x1p-55);
+}
+
+TEST(PairKernel, SumsDoNotDependOnTheOrderOfTheContacts) {
+  // The same contacts in another order (the list's order depends on the skin, the touching-first
+  // partition and the particle order): every particle's sums the same, bit for bit, in both
+  // loops. Each contact is evaluated alone, so its history must also come out the same.
+  for (const bool rolling : {true, false}) {
+    const Scene base = random_scene(2000, 1500, 5);
+    const auto nc = static_cast<std::int32_t>(base.ci.size());
+    Scene a = base;
+    const PairKernelData da = bind(a, rolling);
+    pair_forces_scalar(da, 0, nc);
+    // Reversed and shuffled, the history arrays permuted with the pairs.
+    std::vector<std::size_t> order(base.ci.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::shuffle(order.begin(), order.end(), std::mt19937(17));
+    Scene b = base;
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      b.ci[k] = base.ci[order[k]];
+      b.cj[k] = base.cj[order[k]];
+      b.fs[k] = base.fs[order[k]];
+      b.moment[k] = base.moment[order[k]];
+      b.rbar[k] = base.rbar[order[k]];
+      b.inv_rbar2[k] = base.inv_rbar2[order[k]];
+    }
+    Scene c = b;
+    const PairKernelData db = bind(b, rolling);
+    pair_forces_scalar(db, 0, nc);
+    EXPECT_TRUE(same_bits(a.acc, b.acc)) << "scalar loop, shuffled contacts";
+    if (pair_simd_available()) {
+      const PairKernelData dc = bind(c, rolling);
+      pair_forces_simd(dc, 0, nc);
+      EXPECT_TRUE(same_bits(a.acc, c.acc)) << "vector loop, shuffled contacts";
+    }
+    for (std::size_t k = 0; k < order.size(); ++k) {
+      ASSERT_TRUE(same_bits(b.fs[k], a.fs[order[k]]));
+      ASSERT_TRUE(same_bits(b.moment[k], a.moment[order[k]]));
+    }
+    // The sums are not trivially zero.
+    std::size_t nonzero = 0;
+    for (const std::int64_t v : a.acc) nonzero += v != 0 ? 1 : 0;
+    EXPECT_GT(nonzero, 2000u);
+  }
+}
+
+TEST(PairKernel, SpilledParticlesAreWrittenElsewhere) {
+  // Particles j >= j_split are written at j + j_shift (the engine's run boundaries): the sums
+  // moved there are the ones the particles get without the split.
+  const Scene base = random_scene(600, 500, 8);
+  const auto nc = static_cast<std::int32_t>(base.ci.size());
+  const std::int32_t split = 300, rows = 600 + 600;
+  for (const bool simd : {false, true}) {
+    if (simd && !pair_simd_available()) continue;
+    Scene a = base, b = base;
+    b.acc.assign(4 * static_cast<std::size_t>(rows), 0);
+    const PairKernelData da = bind(a, true);
+    PairKernelData db = bind(b, true);
+    db.j_split = split;
+    db.j_shift = 600 - split;  // particle j >= 300 at row 600 + (j - 300)
+    (simd ? pair_forces_simd : pair_forces_scalar)(da, 0, nc);
+    (simd ? pair_forces_simd : pair_forces_scalar)(db, 0, nc);
+    std::size_t moved = 0;
+    for (std::size_t q = 0; q < 600; ++q) {
+      for (int c = 0; c < 4; ++c) {
+        // As i, particle q writes its own row; as j >= split, the shifted one.
+        const std::int64_t total =
+            b.acc[4 * q + c] +
+            (q >= static_cast<std::size_t>(split) ? b.acc[4 * (q + 300) + c] : 0);
+        ASSERT_EQ(total, a.acc[4 * q + c]) << q << " " << c;
+        if (q >= static_cast<std::size_t>(split)) moved += b.acc[4 * (q + 300) + c] != 0 ? 1 : 0;
+      }
+    }
+    EXPECT_GT(moved, 100u) << simd;
+  }
+}
+
+}  // namespace
+}  // namespace gs
+
+namespace gs {
+namespace {
+
+TEST(Integrator, SimdGivesTheScalarBits) {
+  // Random records and accumulators, with and without gravity, moving and at rest (signs of the
+  // velocities, zero velocities: the damping's sign function), ranges starting anywhere.
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const std::int64_t n = 203;
+  AlignedDoubles rec(8 * n);
+  AlignedInt64 acc(4 * n);
+  std::vector<double> theta(n), xr(n), yr(n);
+  for (std::int64_t q = 0; q < n; ++q) {
+    const double r = 1e-4 * (1.5 + u(rng));
+    const double m = 2670.0 * 3.141592653589793 * r * r;
+    const double v = q % 5 == 0 ? 0.0 : 0.01;  // some at rest
+    const double row[8] = {0.01 * u(rng),      0.01 * u(rng),    r, 1.0 / m, v * u(rng), v * u(rng),
+                           100.0 * v * u(rng), 2.0 / (m * r * r)};
+    std::copy(row, row + 8, rec.begin() + 8 * q);
+    for (int c = 0; c < 3; ++c) acc[4 * q + c] = static_cast<std::int64_t>(1e15 * u(rng));
+    theta[q] = u(rng);
+    xr[q] = row[0] + 1e-6 * u(rng);
+    yr[q] = row[1] + 1e-6 * u(rng);
+  }
+  for (const bool gravity : {false, true}) {
+    for (const std::int64_t lo : {0, 3, 8}) {
+      for (const std::int64_t hi : {lo + 1, lo + 8, lo + 15, n}) {
+        AlignedDoubles ra = rec, rb = rec;
+        std::vector<double> ta = theta, tb = theta;
+        IntegrateData d;
+        d.acc = acc.data();
+        d.x_ref = xr.data();
+        d.y_ref = yr.data();
+        d.q_force = 0x1p-40;
+        d.q_torque = 0x1p-52;
+        d.dt = 1.7e-7;
+        d.alpha = 0.7;
+        d.g = gravity ? Vec2{0.3, -9.81} : Vec2{};
+        d.grav_density = 2670.0 * 3.141592653589793;
+        std::vector<double> da(n), ga(n), db(n), gb(n);
+        double ma = 0.0, mb = 0.0;
+        IntegrateData a = d, b = d;
+        a.rec = ra.data();
+        a.theta = ta.data();
+        b.rec = rb.data();
+        b.theta = tb.data();
+        integrate_scalar(a, lo, hi, da.data(), ga.data(), ma);
+        integrate_simd(b, lo, hi, db.data(), gb.data(), mb);
+        ASSERT_TRUE(same_bits(ra, rb)) << lo << " " << hi;
+        ASSERT_TRUE(same_bits(ta, tb));
+        ASSERT_TRUE(std::memcmp(da.data(), db.data(), sizeof(double) * (hi - lo)) == 0);
+        ASSERT_TRUE(std::memcmp(ga.data(), gb.data(), sizeof(double) * (hi - lo)) == 0);
+        ASSERT_TRUE(same_bits(ma, mb));
+        ASSERT_GT(ma, 0.0);
+        // Only the range moved.
+        for (std::int64_t q = 0; q < n; ++q) {
+          const bool in = q >= lo && q < hi;
+          ASSERT_EQ(ra[8 * q] != rec[8 * q], in) << q;
+        }
+      }
+    }
   }
 }
 
