@@ -37,6 +37,10 @@ parts, e.g. fig05_peak_shear_stress-sn100000):
     fig12_fabric_roses            contact normal roses after shearing (final.h5), samples x mu_r
     fig13_porosity_maps           porosity maps after shearing (porosity_map.csv, circles.csv)
 
+A study whose `dem study collect` wrote envelope.csv (a normal_stress dimension with three values
+or more) also gets `envelopes` and `strength_vs_<dimension>` (scripts/strength.py says what they
+show).
+
 The uncertainty: in the curves (Figs. 4, 7, 9, curves_*), the thick line of a cell is the mean of
 its replicates (each interpolated onto the shear displacements of the first), the band their
 range (min to max) and the thin lines the replicates themselves; in Figs. 5, 8, 10 and
@@ -80,6 +84,7 @@ from matplotlib.patches import Circle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results import Results, ResultsError, parse_where, read_csv, value_text  # noqa: E402
+import strength  # noqa: E402  (envelopes and strength parameters)
 
 DPI = 150
 SAMPLE_LABELS = {
@@ -767,6 +772,7 @@ def plan(args):
     figs = generic_figures(res, metrics, with_curves=not paper)
     if paper:
         figs += paper_figures(res, args.replicate, args.map_window)
+    figs += strength.figures(res, plt)  # with envelope.csv: envelopes, strength_vs_*
     return res, figs
 
 

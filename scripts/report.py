@@ -17,7 +17,11 @@ dimension (repeatable).
 Every study gets the setup, the run time, the replicates with the scatter between them, the tables
 of cells.csv and summary.csv, and its figures. A study with the dimensions `sample` and
 `rolling_friction` also gets the paper's claims (the abstract and the three numbered conclusions),
-each tested on the data, once per combination of the values of any further dimensions.
+each tested on the data, once per combination of the values of any further dimensions. A study
+whose `dem study collect` wrote envelope.csv (a normal_stress dimension with three values or more)
+gets a "Strength parameters" section: the Mohr-Coulomb phi and c of the peak and residual shear
+stress with their 95 % intervals, R^2, the dilatancy angle and the secant angles per normal
+stress (scripts/strength.py).
 --paper-study-file (default studies/paper.json of this repository, if present) is the study that
 reproduces the paper at full size; the report compares this study's setup with it and takes the
 paper's particle counts from its sample library.
@@ -76,6 +80,7 @@ except ImportError:  # the force chain checks are then "not evaluated"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from results import (Results, ResultsError, mean_interval, parse_where, read_json,  # noqa: E402
                      value_text)
+import strength  # noqa: E402  (the Strength parameters section)
 
 REPO = Path(__file__).resolve().parent.parent
 REPRODUCED, PARTLY, CONTRADICTED, NOT_RESOLVED, NOT_EVALUATED = (
@@ -1444,6 +1449,9 @@ def write_report(res, paper, figures_dir, out_path, repeat_dirs=()):
     if repeat_dirs:
         parts.append(section_repeats(res, pairs, repeat_dirs, rep_sd, info))
     parts += [section_tables(res), section_figures(res, figures_dir, out_path.parent)]
+    strength_part = strength.section(res, figures_dir, out_path.parent)  # with envelope.csv
+    if strength_part:
+        parts.append(strength_part)
     parts += conclusions
     parts.append(section_notes(res))
     out_path.write_text("\n".join(head + parts).rstrip() + "\n")

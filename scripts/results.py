@@ -280,6 +280,21 @@ class Results:
 
     # --- selections ----------------------------------------------------------------------------
 
+    def envelope(self):
+        """(envelope.csv, envelope_points.csv) of `dem study collect` as DataFrames (a row per
+        group of the other dimensions / per case; docs/calibration.md), or (None, None). The
+        `--where` selection keeps the groups and cases at those values."""
+        env = read_csv(self.path / "envelope.csv")
+        pts = read_csv(self.path / "envelope_points.csv")
+        if env is None or pts is None or "group" not in env.columns:
+            return None, None
+        for p, v in self.where.items():
+            for t in (env, pts):
+                if p in t.columns:
+                    keep = t[p].map(self.dimension(p).normal) == v
+                    t.drop(t.index[~keep], inplace=True)
+        return env.reset_index(drop=True), pts.reset_index(drop=True)
+
     def dimension(self, parameter):
         for d in self.dimensions:
             if d.parameter == parameter:

@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bench.hpp"
+#include "calibration.hpp"
 #include "case_config.hpp"
 #include "direct_shear.hpp"
 #include "input_bounds.hpp"
@@ -181,6 +182,24 @@ int main(int argc, char** argv) {
   st_submit->add_option("--partition", study.slurm_partition, "Slurm partition");
   st_submit->add_option("--time", study.slurm_time, "Slurm time limit per case (default 24:00:00)");
 
+  gs::CalibrateOptions cal;
+  auto* ca = app.add_subcommand(
+      "calibrate",
+      "Choose the rolling coefficient mu_r that matches a lab's friction angle (runs cases through "
+      "the study runner; see docs/calibration.md)");
+  ca->add_option("calibration", cal.file, "Calibration file (JSON), see docs/calibration.md")
+      ->required();
+  ca->add_option("--results", cal.results, "Results folder (default: results/<name>)");
+  ca->add_option("--jobs", cal.jobs, "Cases at a time (default: the file's, else the cores)")
+      ->check(CLI::PositiveNumber);
+  ca->add_option("--threads", cal.threads, "Threads per case (default: cores / jobs)")
+      ->check(CLI::PositiveNumber);
+  ca->add_flag("--quiet", cal.quiet, "No live view of the cases");
+  ca->add_flag("--slurm", cal.slurm,
+               "Submit each round's cases as a Slurm job array (run again when it is done)");
+  ca->add_option("--partition", cal.slurm_partition, "Slurm partition (with --slurm)");
+  ca->add_option("--time", cal.slurm_time, "Slurm time limit per case (with --slurm)");
+  add_limits(ca);
   gs::BenchOptions bench;
   auto* b =
       app.add_subcommand("bench", "Benchmark the engine on the standard dense shear workload");
@@ -223,6 +242,13 @@ int main(int argc, char** argv) {
       if (*st_status) return gs::study_status(study);
       if (*st_collect) return gs::study_collect(study);
       if (*st_submit) return gs::study_submit_slurm(study);
+    }
+    if (*ca) {
+      cal.command_line = cmdline;
+      cal.exe = self_exe(argv[0]);
+      cal.max_particles = study.max_particles;
+      cal.max_steps = study.max_steps;
+      return gs::calibrate_command(cal);
     }
     if (*b) {
       bench.command_line = cmdline;

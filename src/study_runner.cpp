@@ -806,6 +806,10 @@ int study_run(const StudyOptions& o) {
   return failed ? 1 : 0;
 }
 
+void check_results_folder(const Study& s, const std::string& dir) {
+  claim_results_dir(s, dir, false);
+}
+
 int study_submit_slurm(const StudyOptions& o) {
   const Study s = load_study(o.study_file);
   const fs::path dir = fs::absolute(results_dir(o, s));

@@ -40,4 +40,9 @@ int study_status(const StudyOptions& o);
 int study_collect(const StudyOptions& o);
 int study_submit_slurm(const StudyOptions& o);
 
+struct Study;
+/// The results-folder guard of every study command, without writing: throws InputError if `dir`
+/// holds another study, or a case run with another configuration (for `dem calibrate`).
+void check_results_folder(const Study& s, const std::string& dir);
+
 }  // namespace gs
