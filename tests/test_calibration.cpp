@@ -8,6 +8,7 @@
 
 #include "calibration.hpp"
 #include "json_input.hpp"
+#include "study.hpp"
 
 namespace gs {
 namespace {
@@ -269,6 +270,25 @@ TEST(Calibration, BadFilesAreRefusedWithTheirJsonPath) {
   d["base"] = {{"box", {{"length", -1}}}};  // checked by the study and case parsers
   EXPECT_NE(error_of(d).find("cal.json: "), std::string::npos);
   EXPECT_NE(error_of(d).find("box/length"), std::string::npos) << error_of(d);
+}
+
+TEST(Calibration, TheShippedExampleLoads) {
+  const CalibrationSpec c =
+      load_calibration(std::string(GRANSHEAR_SOURCE_DIR) + "/studies/calibrate-coarse-33.json");
+  EXPECT_EQ(c.name, "calibrate-coarse-33");
+  ASSERT_EQ(c.targets.size(), 1u);
+  EXPECT_EQ(c.targets[0].value, 33);
+  EXPECT_EQ(c.targets[0].uncertainty, 1);
+  EXPECT_EQ(c.normal_stresses_Pa, (std::vector<double>{50000, 100000, 150000, 200000}));
+  // The first design (3 values x 4 stresses x 3 replicates = 36 cases), then rounds of 12.
+  EXPECT_EQ(c.cases_per_value(), 12u);
+  EXPECT_EQ(c.budget_cases, 96u);
+  // The sample library is found beside the file, and the study it makes is the paper's box.
+  const Study s = parse_study(calibration_study(c, c.initial), c.file);
+  EXPECT_EQ(s.cases.size(), 36u);
+  EXPECT_EQ(s.cases[0].id, "coarse-mur0-sn50000");
+  EXPECT_EQ(s.cases[0].config.shear_speed, 0.005);
+  EXPECT_EQ(s.cases[0].config.shear_displacement, 0.002);
 }
 
 }  // namespace

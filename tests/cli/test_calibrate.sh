@@ -212,6 +212,18 @@ else
   fail "another calibration's folder: exit $rc, $(cat other.err)"
 fi
 
+# --slurm: the first round written as a job array of the study runner, nothing run, no result.
+cal_file slurm 42 '[50000, 100000, 200000]' 30
+rc=0
+"$dem" calibrate slurm.json --results S --slurm --partition p1 > slurm.out 2>&1 || rc=$?
+if [[ $rc -eq 0 && -s S/runs/slurm/slurm.sbatch && ! -e S/calibration.json ]] &&
+  [[ $(wc -l < S/runs/slurm/cases.txt) -eq 12 ]] && grep -q "round 1 submitted" slurm.out &&
+  grep -q "study run-case .*S/calibration-study.json" S/runs/slurm/slurm.sbatch; then
+  pass "--slurm: round 1 as a 12-task job array, no result yet"
+else
+  fail "--slurm: exit $rc, $(tail -3 slurm.out)"
+fi
+
 # --- 5. figures and report of the runs folder ----------------------------------------------------
 if "$python" "$src/scripts/figures.py" R/runs --formats png > figs.out 2>&1 &&
   [[ -s R/runs/figures/envelopes.png && -s R/runs/figures/strength_vs_rolling_friction.png ]]; then
