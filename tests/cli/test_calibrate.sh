@@ -16,7 +16,8 @@
 #      the cases used are within the budget; CALIBRATION.md and the figure are written;
 #   3. the same command again runs no case and writes the same calibration.json;
 #   4. an unreachable target (80 degrees) with the same cases: status unreachable, no new case,
-#      no answer; another calibration's name in the folder is refused (exit 2);
+#      no answer; another calibration's name in the folder, or the same name with another base
+#      case, is refused (exit 2, the folder unchanged); --slurm writes round 1 as a job array;
 #   5. the figures and the report of the runs folder: envelopes, strength_vs_rolling_friction
 #      and a "Strength parameters" section.
 # All checks run; every failure is listed, then the exit code is 1. Runs in a temporary folder
@@ -210,6 +211,17 @@ if [[ $rc -eq 2 ]] && grep -q 'holds another calibration ("cal")' other.err && c
   pass "another calibration's folder refused, left as it was"
 else
   fail "another calibration's folder: exit $rc, $(cat other.err)"
+fi
+
+# The same name with another base case: the cases in runs/ were run otherwise; refused.
+sed 's/"displacement": 0.0006/"displacement": 0.0005/' cal.json > changed.json
+rc=0
+"$dem" calibrate changed.json --results R --quiet > changed.out 2> changed.err || rc=$?
+if [[ $rc -eq 2 ]] && grep -q "was run with another configuration" changed.err &&
+  cmp -s before.json R/calibration.json; then
+  pass "a changed base case with runs of the old one refused, the folder left as it was"
+else
+  fail "changed base case: exit $rc, $(cat changed.err)"
 fi
 
 # --slurm: the first round written as a job array of the study runner, nothing run, no result.
