@@ -6,6 +6,7 @@
 #
 # Usage: scripts/reproduce.sh [--quick] [--jobs J] [--threads T]
 #   --quick      the small demonstration study (studies/quick.json, about a minute)
+#   --study FILE another study (e.g. studies/envelope-coarse.json: its envelope.csv is kept too)
 # Environment: GRANSHEAR_RESULTS  where the cases run (default /var/tmp/granshear-results/<study>,
 #              outside the work tree, so that a fresh checkout or an interruption loses nothing).
 # Run it again after an interruption: finished cases are kept, unfinished ones resume from their
@@ -17,8 +18,9 @@ args=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --quick) study="$here/studies/quick.json" ;;
+    --study) study=$(realpath "$2"); shift ;;
     --jobs|--threads) args+=("$1" "$2"); shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "reproduce.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -40,6 +42,7 @@ if [ -d "$keep/repeat" ]; then repeat=(--repeat "$keep/repeat"); fi
 mkdir -p "$keep/figures" "$keep/timeseries"
 cp "$results"/summary.csv "$results"/cells.csv "$results"/pivot_*.csv "$results/REPORT.md" "$keep/"
 cp "$results"/figures/*.png "$results"/figures/*.pdf "$keep/figures/" 2>/dev/null || true
+cp "$results"/envelope.csv "$results"/envelope_points.csv "$keep/" 2>/dev/null || true
 for f in "$results"/timeseries/*.csv; do
   awk 'NR == 1 || NR % 2 == 0' "$f" > "$keep/timeseries/$(basename "$f")"
 done
