@@ -224,6 +224,26 @@ TEST(Calibration, ABudgetThatEndsTheRefinementSaysSo) {
   EXPECT_TRUE(r.check_mu.has_value());
 }
 
+TEST(Calibration, AnIntervalLimitedByTheScatterStallsAndSaysSo) {
+  nlohmann::json d = cal_doc();
+  d["budget_cases"] = 1000;
+  d["interval_width"] = 1e-4;  // far below what 3 replicates can resolve
+  const CalibrationSpec c = parse_calibration(d, "cal.json");
+  StandIn s;
+  const CalibrationResult r =
+      run_calibration(c, [&](const std::vector<double>& m) { return s(c, m); });
+  EXPECT_EQ(r.status, "stalled") << r.message;
+  EXPECT_NE(r.message.find("more replicates would narrow it"), std::string::npos) << r.message;
+  EXPECT_LT(r.cases_used, 1000u);
+  // Every value chosen keeps 0.01 from the others.
+  for (std::size_t a = 0; a < r.mus.size(); ++a)
+    for (std::size_t b = 0; b < a; ++b) EXPECT_GE(std::fabs(r.mus[a] - r.mus[b]), 0.01 - 1e-12);
+  // The answer still holds the true mu_r.
+  const Inversion& v = r.answers.at("phi_peak_deg");
+  EXPECT_LE(v.low, kMuAt33);
+  EXPECT_GE(v.high, kMuAt33);
+}
+
 std::string error_of(const nlohmann::json& d) {
   try {
     parse_calibration(d, "cal.json");
