@@ -17,10 +17,6 @@
 #include "shear_box.hpp"
 #include "version.hpp"
 
-#ifndef GRANSHEAR_SOURCE_DIR
-#define GRANSHEAR_SOURCE_DIR "."
-#endif
-
 namespace gs {
 namespace {
 
@@ -122,12 +118,13 @@ int run_bench(const BenchOptions& opt) {
                "integration) {:.2f} (threads busy:{}), wall sums+servo {:.2f}\n",
                tm[0] * per, tm[4] * per, busy, tm[2] * per);
   }
-  if (!opt.no_append && !opt.phased) {
-    const std::string csv = opt.csv_path.empty()
-                                ? std::string(GRANSHEAR_SOURCE_DIR) + "/results/bench/bench.csv"
-                                : opt.csv_path;
+  // The row goes into a file only when asked (--record): a benchmark run from anywhere must not
+  // edit the source tree.
+  if (!opt.record_path.empty() && !opt.phased) {
+    const std::string& csv = opt.record_path;
     const bool fresh = !std::filesystem::exists(csv);
-    std::filesystem::create_directories(std::filesystem::path(csv).parent_path());
+    const std::filesystem::path parent = std::filesystem::path(csv).parent_path();
+    if (!parent.empty()) std::filesystem::create_directories(parent);
     std::ofstream out(csv, std::ios::app);
     if (!out) throw std::runtime_error(csv + ": cannot append");
     if (fresh) out << header << "\n";

@@ -14,12 +14,11 @@ struct BenchOptions {
   int threads = 1;
   long long steps = 4000;
   long long warmup = 500;
-  std::string cache_dir;  ///< default: <folder of the executable>/bench-cache
-  std::string csv_path;   ///< default: <source>/results/bench/bench.csv
-  bool no_append = false;
+  std::string cache_dir;        ///< default: <folder of the executable>/bench-cache
+  std::string record_path;      ///< CSV file the row is appended to ("": printed only)
   double skin_fraction = -1.0;  ///< Verlet skin / smallest radius; < 0: the engine's default
   /// Step in three passes (contacts, walls, integration) instead of the fused band pass: a
-  /// diagnostic (per-phase times, the gain of the fusion); its row is never appended.
+  /// diagnostic (per-phase times, the gain of the fusion); its row is never recorded.
   bool phased = false;
   std::string command_line;
 };

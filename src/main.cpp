@@ -193,11 +193,16 @@ int main(int argc, char** argv) {
        "--skin-fraction", bench.skin_fraction,
        "Verlet skin as a fraction of the smallest radius (default: the engine's, as in a case)")
       ->check(CLI::NonNegativeNumber);
-  b->add_option("--csv", bench.csv_path, "CSV file the result row is appended to");
-  b->add_flag("--no-append", bench.no_append, "Do not append the row to the CSV file");
+  b->add_option("--record", bench.record_path,
+                "Append the result row to this CSV file (its header first if it is new); without "
+                "it the row is only printed (e.g. --record results/bench/bench.csv)");
+  // Older spellings, kept for scripts: --csv FILE is --record FILE; --no-append is the default.
+  b->add_option("--csv", bench.record_path, "Same as --record")->group("");
+  bool no_append = false;
+  b->add_flag("--no-append", no_append, "The default: the row is only printed")->group("");
   b->add_flag("--phased", bench.phased,
               "Step in three passes over all particles (contacts, walls, integration) instead of "
-              "the fused band pass: same trajectory, per-phase times; implies --no-append");
+              "the fused band pass: same trajectory, per-phase times; its row is never recorded");
 
   try {
     app.parse(argc, argv);
