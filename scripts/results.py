@@ -36,6 +36,10 @@ from scipy import stats
 # Labels of the dimensions in case ids (as in src/study.cpp); a dotted path uses its last part.
 ID_LABELS = {"rolling_friction": "mur", "friction": "mu", "normal_stress": "sn", "seed": "seed",
              "porosity": "n", "shear_speed": "v", "shear_displacement": "u", "sample": ""}
+# Units of the dimension columns of summary.csv and cells.csv (`<parameter>_<unit>`, the values
+# as written in the study, SI), longest first; folders collected before the units were added
+# name the columns by the parameter alone.
+UNIT_SUFFIXES = ("_N_per_m_per_m", "_kg_per_m3", "_m_per_s", "_Pa", "_m")
 # The first metric column of the summary.csv files written before replicates (the columns
 # before it are the dimensions).
 OLD_FIRST_METRIC = "peak_shear_stress_kPa"
@@ -70,6 +74,14 @@ def value_text(v):
     if v.is_integer() and abs(v) < 1e15:
         return str(int(v))
     return repr(v)
+
+
+def parameter_of_column(column):
+    """The dimension parameter of a summary.csv column (its unit suffix, if any, removed)."""
+    for u in UNIT_SUFFIXES:
+        if column.endswith(u) and len(column) > len(u):
+            return column[:-len(u)]
+    return column
 
 
 def id_label(parameter):
@@ -194,7 +206,9 @@ class Results:
             raise ResultsError(f"{self.path}/summary.csv: neither a `replicate` column nor "
                                f"`{OLD_FIRST_METRIC}`: cannot tell its dimensions from its "
                                "metrics")
-        self.dimensions = [Dimension(p, list(dict.fromkeys(df[p].tolist()))) for p in dim_cols]
+        self.dimensions = [Dimension(parameter_of_column(p), list(dict.fromkeys(df[p].tolist())))
+                           for p in dim_cols]
+        columns = {parameter_of_column(p): p for p in dim_cols}
         rows = []
         for _, r in df.iterrows():
             rep = int(r["replicate"]) if "replicate" in cols else 1
@@ -203,7 +217,7 @@ class Results:
             row = {"case": cid, "cell": cell, "replicate": rep,
                    "seed": r["seed"] if "seed" in cols else None}
             for d in self.dimensions:
-                row[d.parameter] = d.normal(r[d.parameter])
+                row[d.parameter] = d.normal(r[columns[d.parameter]])
             rows.append(row)
         self.cases = pd.DataFrame(rows)
         self.replicates = int(self.cases.replicate.max())
@@ -249,7 +263,7 @@ class Results:
     def metrics(self):
         """Every numeric top-level key of the summaries (the columns of summary.csv), except the
         identifying ones and the dimensions."""
-        skip = set(IDENTITY) | {d.parameter for d in self.dimensions}
+        skip = set(IDENTITY) | {d.parameter for d in self.dimensions} | set(self._dimension_columns())
         found = []
         for c in self.done():
             for k, v in self.summary(c).items():
@@ -257,6 +271,13 @@ class Results:
                         and isinstance(v, (int, float, np.integer, np.floating))):
                     found.append(k)
         return found
+
+    def _dimension_columns(self):
+        """The dimension columns of summary.csv (with their units, or as older folders name them)."""
+        if self.summary_csv is None:
+            return []
+        dims = {d.parameter for d in self.dimensions}
+        return [c for c in self.summary_csv.columns if parameter_of_column(c) in dims]
 
     def case_dir(self, case):
         d = self.path / case

@@ -185,6 +185,8 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
     JsonNode p = root.child("output");
     OutputParams& o = c.output;
     o.interval = require_positive(p, "interval", p.number_or("interval", o.interval));
+    o.snapshot_interval = require_non_negative(
+        p, "snapshot_interval", p.number_or("snapshot_interval", o.snapshot_interval));
     o.circle_rows = static_cast<int>(positive_int(p, "circle_rows", o.circle_rows));
     o.circle_cols = static_cast<int>(positive_int(p, "circle_cols", o.circle_cols));
     o.map_nx = static_cast<int>(positive_int(p, "map_nx", o.map_nx));
@@ -263,6 +265,7 @@ nlohmann::json case_to_json(const CaseConfig& c) {
           {"max_particle_speed", c.max_particle_speed},
           {"output",
            {{"interval", c.output.interval},
+            {"snapshot_interval", c.output.snapshot_interval},
             {"circle_rows", c.output.circle_rows},
             {"circle_cols", c.output.circle_cols},
             {"map_nx", c.output.map_nx},

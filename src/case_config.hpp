@@ -35,7 +35,10 @@ struct ConsolidationParams {
 };
 
 struct OutputParams {
-  double interval = 1e-5;                ///< shear displacement between time-series rows [m]
+  double interval = 1e-5;  ///< shear displacement between time-series rows [m]
+  /// Shear displacement between the snapshots of the series (snapshots/, snapshots.xdmf) [m];
+  /// 0: no series.
+  double snapshot_interval = 0.0;
   int circle_rows = 3, circle_cols = 9;  ///< measurement circle grid [-]
   int map_nx = 90, map_ny = 40;          ///< porosity map cells [-]
   int profile_bins = 40;                 ///< porosity profile strips [-]

@@ -351,7 +351,12 @@ class ConsolidateStage final : public Stage {
         {"coordination_mech", z.z_mech},
         {"timestep_summed_stiffness_s", summed_stiffness_timestep(sim, c_.engine.contact)}};
     run.records["consolidated"] = write_field_measurements(run, c_, "consolidated");
-    snapshot(run, "consolidated", {});
+    // The attributes of every snapshot of a case (those of the shear's first row: u = 0).
+    snapshot(run, "consolidated",
+             {{"shear_disp_m", 0.0},
+              {"shear_stress_Pa", -upper_box_force_x(w) / box_length(w)},
+              {"normal_stress_Pa", sv},
+              {"vertical_disp_m", 0.0}});
   }
   nlohmann::json save() const override {
     return {{"steps", steps_},
@@ -437,7 +442,7 @@ class ShearStage final : public Stage {
                             {"end_condition", fmt::format("shear displacement {} m at {} m/s",
                                                           c_.shear_displacement, c_.shear_speed)}};
     run.records["final"] = write_field_measurements(run, c_, "final");
-    snapshot(run, "final", {{"shear_disp", u_}, {"shear_stress", tau_}});
+    snapshot(run, "final", snapshot_attrs(run));
   }
   nlohmann::json save() const override {
     return {{"y0", y0_},         {"length", length_},   {"total", total_},     {"every", every_},
@@ -498,8 +503,9 @@ class ShearStage final : public Stage {
     if (std::FILE* f = run.stream(
             "timeseries.csv",
             "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,lateral_"
-            "stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J,strain_"
-            "J,friction_J,rolling_J,damping_J,work_J,unbalanced_ratio,servo_error,time_s,step\n"))
+            "stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J_per_m,"
+            "strain_J_per_m,friction_J_per_m,rolling_J_per_m,damping_J_per_m,work_J_per_m,"
+            "unbalanced_ratio,servo_error,time_s,step\n"))
       fmt::print(f,
                  "{:.6f},{:.5f},{:.5f},{:.5f},{:.5f},{:.7f},{:.5f},{:.5f},{:.7f},{:.6e},{:.6e},{:."
                  "6e},{:.6e},{:.6e},{:.6e},{:.4e},{:.5e},{:.9g},{}\n",
@@ -520,8 +526,48 @@ class ShearStage final : public Stage {
     if (!first && tau_ > peak_) {
       peak_ = tau_;
       peak_u_ = u_;
-      snapshot(run, "peak", {{"shear_disp", u_}, {"shear_stress", tau_}});
+      snapshot(run, "peak", snapshot_attrs(run));
     }
+    // The series of snapshots every output.snapshot_interval of shear displacement (a multiple
+    // of the rows' spacing), from the first row, and at the last row.
+    if (run.has_outputs() && c_.output.snapshot_interval > 0) {
+      const std::int64_t every = snapshot_every(run);
+      if (step_ % every == 0 || step_ >= total_) {
+        fs::create_directories(run.dir() / "snapshots");
+        snapshot(run, fmt::format("snapshots/shear_{:04d}", frame_index(every)),
+                 snapshot_attrs(run));
+        write_series(run);
+      }
+    }
+  }
+
+  /// Root attributes of a snapshot of the current state (the same on every snapshot of a case).
+  std::map<std::string, double> snapshot_attrs(const CaseRun& run) const {
+    const std::vector<Wall>& w = run.sim->walls();
+    return {{"shear_disp_m", upper_box_offset(w)},
+            {"shear_stress_Pa", -upper_box_force_x(w) / length_},
+            {"normal_stress_Pa", w[kTopPlaten].force.y / length_},
+            {"vertical_disp_m", platen_height(*run.sim) - y0_}};
+  }
+  /// Steps between the snapshots of the series: the rows' spacing times the whole number of rows
+  /// closest to output.snapshot_interval (at least one).
+  std::int64_t snapshot_every(const CaseRun& run) const {
+    const double row = static_cast<double>(every_) * c_.shear_speed * run.sim->time_step();
+    return every_ * std::max<std::int64_t>(1, std::llround(c_.output.snapshot_interval / row));
+  }
+  /// The frame of the current row in the series: frames are at the multiples of `every` steps
+  /// and at the last row.
+  std::int64_t frame_index(std::int64_t every) const {
+    return step_ / every + (step_ % every != 0 ? 1 : 0);
+  }
+  /// snapshots.xdmf: the temporal collection of the series' frames so far.
+  void write_series(const CaseRun& run) const {
+    if (!run.has_outputs() || c_.output.snapshot_interval <= 0) return;
+    const std::int64_t n = frame_index(snapshot_every(run)) + 1;
+    std::vector<std::string> files;
+    for (std::int64_t k = 0; k < n; ++k)
+      files.push_back(fmt::format("snapshots/shear_{:04d}.h5", k));
+    write_snapshot_series((run.dir() / "snapshots.xdmf").string(), files);
   }
 
   const CaseConfig& c_;
@@ -535,6 +581,34 @@ class ShearStage final : public Stage {
   std::array<double, 3> e0_{}, e1_{};  ///< (kinetic + strain, dissipated, work) at the first and
                                        ///< the last row
 };
+
+/// The values of the case that define its test, with their units in their names (summary.json's
+/// "protocol"; config.resolved.json has every value, in SI without units in the names).
+nlohmann::json protocol_json(const CaseConfig& c) {
+  const bool servo = c.consolidation.lateral == LateralMode::servo;
+  const ContactModel& m = c.engine.contact;
+  return {{"normal_stress_kPa", 1e-3 * c.normal_stress},
+          {"lateral", servo ? "servo" : "fixed"},
+          {"lateral_stress_kPa",
+           servo ? nlohmann::json(1e-3 * lateral_stress_target(c)) : nlohmann::json(nullptr)},
+          {"consolidation_rolling_friction", consolidation_rolling(c)},
+          {"rolling_friction", m.ball_ball.rolling_friction},
+          {"friction", m.ball_ball.friction},
+          {"wall_friction", m.ball_wall.friction},
+          {"normal_stiffness_N_per_m_per_m", m.ball_ball.normal_stiffness},
+          {"shear_stiffness_N_per_m_per_m", m.ball_ball.shear_stiffness},
+          {"density_kg_per_m3", c.engine.density},
+          {"local_damping", c.engine.local_damping},
+          {"mass_scale", c.engine.mass_scale},
+          {"porosity_target", c.specimen.porosity},
+          {"box_length_mm", 1e3 * c.box.length},
+          {"box_height_mm", 1e3 * c.box.height},
+          {"shear_speed_mm_per_s", 1e3 * c.shear_speed},
+          {"shear_displacement_mm", 1e3 * c.shear_displacement},
+          {"timestep_safety", c.timestep_safety},
+          {"output_interval_mm", 1e3 * c.output.interval},
+          {"snapshot_interval_mm", 1e3 * c.output.snapshot_interval}};
+}
 
 StageRunOptions runner_options(const CaseConfig& c) {
   StageRunOptions o;
@@ -622,6 +696,7 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
                             {"seed", c.specimen.seed},
                             {"rolling_friction", c.engine.contact.ball_ball.rolling_friction},
                             {"normal_stress_kPa", 1e-3 * c.normal_stress},
+                            {"protocol", protocol_json(c)},
                             {"lateral", cons["lateral"]},
                             {"consolidation_rolling_friction", cons["rolling_friction"]},
                             {"particles", sim.particles().size()},
@@ -652,7 +727,7 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
                             {"inertial_number", inertial},
                             {"steps", sim.step_count()},
                             {"preparation_steps", prep_steps},
-                            {"energy_J",
+                            {"energy_J_per_m",
                              {{"kinetic", e.kinetic},
                               {"strain", e.strain},
                               {"friction", e.friction},

@@ -1,6 +1,7 @@
 #include "h5file.hpp"
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
@@ -259,6 +260,21 @@ void H5File::attr(const std::string& obj, const std::string& name, const std::st
   check(st, path_ + ": attribute " + obj + "@" + name);
 }
 
+void H5File::text_attr(const std::string& obj, const std::string& name, const std::string& v) {
+  hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, H5T_VARIABLE);
+  H5Tset_cset(type, H5T_CSET_UTF8);
+  hid_t space = H5Screate(H5S_SCALAR);
+  hid_t a = H5Acreate_by_name(file_, obj.c_str(), name.c_str(), type, space, H5P_DEFAULT,
+                              H5P_DEFAULT, H5P_DEFAULT);
+  const char* p = v.c_str();
+  herr_t st = a >= 0 ? H5Awrite(a, type, &p) : -1;
+  if (a >= 0) H5Aclose(a);
+  H5Sclose(space);
+  H5Tclose(type);
+  check(st, path_ + ": attribute " + obj + "@" + name);
+}
+
 hid_t H5File::open_scalar_attr(const std::string& obj, const std::string& name) const {
   if (!exists(obj) && obj != "/") damaged(fmt::format("missing group {}", obj));
   const htri_t there = H5Aexists_by_name(file_, obj.c_str(), name.c_str(), H5P_DEFAULT);
@@ -306,15 +322,33 @@ std::int64_t H5File::attr_int(const std::string& obj, const std::string& name) c
 std::string H5File::attr_string(const std::string& obj, const std::string& name) const {
   hid_t a = open_scalar_attr(obj, name);
   hid_t type = H5Aget_type(a);
-  const bool fixed = type >= 0 && H5Tget_class(type) == H5T_STRING && H5Tis_variable_str(type) == 0;
-  const std::size_t size = fixed ? H5Tget_size(type) : 0;
-  if (!fixed || size == 0 || size > file_size_) {
+  const bool is_string = type >= 0 && H5Tget_class(type) == H5T_STRING;
+  const bool variable = is_string && H5Tis_variable_str(type) > 0;
+  const std::size_t size = is_string && !variable ? H5Tget_size(type) : 0;
+  if (!is_string || (!variable && (size == 0 || size > file_size_))) {
     if (type >= 0) H5Tclose(type);
     H5Aclose(a);
     damaged(fmt::format("attribute {}@{} is not a string of this program", obj, name));
   }
-  std::string s(size, '\0');
-  const herr_t st = H5Aread(a, type, s.data());
+  std::string s;
+  herr_t st = -1;
+  if (variable) {  // text_attr's strings: the library allocates the value
+    hid_t mem = H5Tcopy(H5T_C_S1);
+    H5Tset_size(mem, H5T_VARIABLE);
+    H5Tset_cset(mem, H5Tget_cset(type));
+    char* p = nullptr;
+    st = H5Aread(a, mem, &p);
+    if (st >= 0 && p) {
+      const std::size_t n = strnlen(p, file_size_ + 1);
+      s.assign(p, n);
+      if (n > file_size_) st = -1;
+    }
+    if (p) H5free_memory(p);
+    H5Tclose(mem);
+  } else {
+    s.assign(size, '\0');
+    st = H5Aread(a, type, s.data());
+  }
   H5Tclose(type);
   H5Aclose(a);
   if (st < 0) damaged(fmt::format("cannot read attribute {}@{} ({})", obj, name, hdf5_error()));

@@ -1,6 +1,8 @@
 #pragma once
 // A thin RAII layer over the HDF5 C API: create/open files and groups, write and read 1D/2D
-// datasets of double and integers, scalar attributes. Everything the program stores in HDF5 goes
+// datasets of double and integers, scalar attributes. Strings are fixed-length ASCII (`attr`, the
+// checkpoint's records) or variable-length UTF-8 (`text_attr`, the outputs people read: h5py
+// returns those as str, the others as bytes). Everything the program stores in HDF5 goes
 // through here, so the layout stays plain (h5py and ParaView's XDMF reader open it directly).
 //
 // Damaged files: every failure to open or read a file (truncated, garbled, not HDF5, a dataset or
@@ -50,6 +52,8 @@ class H5File {
   void attr(const std::string& obj, const std::string& name, double v);
   void attr(const std::string& obj, const std::string& name, std::int64_t v);
   void attr(const std::string& obj, const std::string& name, const std::string& v);
+  /// A variable-length UTF-8 string (h5py reads it as str).
+  void text_attr(const std::string& obj, const std::string& name, const std::string& v);
 
   std::vector<double> read_doubles(const std::string& name) const;
   std::vector<std::int64_t> read_int64(const std::string& name) const;

@@ -136,6 +136,13 @@ void check_case_bounds(const CaseConfig& c, const std::string& file, const std::
   // time-series row.
   check_bytes(ts_rows * disks * kSnapshotBytesPerDisk,
               at + "/output/interval: peak.h5, rewritten at each new peak (rows x disks)");
+  // The series of snapshots: one per snapshot_interval of shear (at least a row apart), plus the
+  // first and the last.
+  if (o.snapshot_interval > 0) {
+    const double spacing = std::max(o.snapshot_interval, every * v * dt);
+    check_bytes((std::floor(c.shear_displacement / spacing) + 2.0) * disks * kSnapshotBytesPerDisk,
+                at + "/output/snapshot_interval: snapshots/ (frames x disks)");
+  }
 }
 
 void check_scene_bounds(const Scene& s, const std::string& file) {

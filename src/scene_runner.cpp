@@ -66,16 +66,19 @@ SceneRunSummary run_scene(const Scene& scene, const SceneRunOptions& opt) {
   write_file_atomic((dir / "config.resolved.json").string(),
                     resolved_scene_json(scene).dump(2) + "\n");
   nlohmann::json prov = provenance(resolve_threads(opt.threads), opt.command_line);
-  prov["run"] = {{"dt", dt},
-                 {"critical_time_step", sim.critical_time_step()},
+  prov["run"] = {{"dt_s", dt},
+                 {"critical_time_step_s", sim.critical_time_step()},
                  {"steps", nsteps},
                  {"output_every_steps", every},
-                 {"skin", sim.skin()}};
+                 {"skin_m", sim.skin()}};
   write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
 
-  CsvOut pcsv((dir / "particles.csv").string(), "t,id,x,y,vx,vy,omega,theta\n");
-  CsvOut wcsv((dir / "walls.csv").string(), "t,wall,fx,fy\n");
-  CsvOut ecsv((dir / "energy.csv").string(), "t,kinetic,strain,friction,rolling,damping,work\n");
+  CsvOut pcsv((dir / "particles.csv").string(),
+              "time_s,id,x_m,y_m,vx_m_per_s,vy_m_per_s,omega_rad_per_s,theta_rad\n");
+  CsvOut wcsv((dir / "walls.csv").string(), "time_s,wall,fx_N_per_m,fy_N_per_m\n");
+  CsvOut ecsv((dir / "energy.csv").string(),
+              "time_s,kinetic_J_per_m,strain_J_per_m,friction_J_per_m,rolling_J_per_m,damping_J_"
+              "per_m,work_J_per_m\n");
   // State at t = 0 (contacts evaluated at the first step).
   write_outputs(sim, pcsv, wcsv, ecsv);
   Progress progress(opt.progress);

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <sstream>
 
 #include <fmt/format.h>
 
@@ -13,66 +14,98 @@
 namespace gs {
 namespace {
 
-void write_xdmf(const std::string& path, const std::string& h5name, std::size_t np, std::size_t nc,
-                double time) {
-  std::ofstream x(path);
-  x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"2.0\">\n <Domain>\n";
-  x << fmt::format("  <Grid Name=\"particles\" GridType=\"Uniform\">\n   <Time Value=\"{}\"/>\n",
-                   time);
-  x << fmt::format("   <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\"/>\n", np);
-  x << "   <Geometry GeometryType=\"XYZ\">\n";
-  x << fmt::format(
-      "    <DataItem Dimensions=\"{} 3\" NumberType=\"Float\" Precision=\"8\" "
-      "Format=\"HDF\">{}:/particles/position</DataItem>\n",
-      np, h5name);
-  x << "   </Geometry>\n";
-  const auto scalar = [&](const char* name, const char* ds, std::size_t n, const char* center) {
-    x << fmt::format("   <Attribute Name=\"{}\" AttributeType=\"Scalar\" Center=\"{}\">\n", name,
-                     center);
+/// The counts an XDMF description of a snapshot needs.
+struct SnapshotShape {
+  std::string h5name;  ///< the .h5 file, relative to the .xdmf file
+  double time = 0;     ///< [s]
+  std::size_t particles = 0, contacts = 0, walls = 0;
+};
+
+/// One snapshot as a spatial collection of three grids (particles as points, contacts and walls
+/// as line cells), with its time; `pad` indents it.
+void write_grids(std::ostream& x, const SnapshotShape& s, const std::string& name,
+                 const std::string& pad) {
+  const std::string& h5 = s.h5name;
+  x << fmt::format("{}<Grid Name=\"{}\" GridType=\"Collection\" CollectionType=\"Spatial\">\n", pad,
+                   name);
+  x << fmt::format("{} <Time Value=\"{:.17g}\"/>\n", pad, s.time);
+  const std::string in = pad + "  ";
+  const auto item = [&](const std::string& dims, const char* type, int precision,
+                        const std::string& ds) {
     x << fmt::format(
-        "    <DataItem Dimensions=\"{}\" NumberType=\"Float\" Precision=\"8\" "
+        "{}  <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" "
         "Format=\"HDF\">{}:{}</DataItem>\n",
-        n, h5name, ds);
-    x << "   </Attribute>\n";
+        in, dims, type, precision, h5, ds);
   };
-  const auto vector = [&](const char* name, const char* ds, std::size_t n, const char* center) {
-    x << fmt::format("   <Attribute Name=\"{}\" AttributeType=\"Vector\" Center=\"{}\">\n", name,
-                     center);
-    x << fmt::format(
-        "    <DataItem Dimensions=\"{} 3\" NumberType=\"Float\" Precision=\"8\" "
-        "Format=\"HDF\">{}:{}</DataItem>\n",
-        n, h5name, ds);
-    x << "   </Attribute>\n";
+  const auto attribute = [&](const char* aname, const char* ds, std::size_t n, bool vector,
+                             const char* center, const char* type = "Float", int precision = 8) {
+    x << fmt::format("{} <Attribute Name=\"{}\" AttributeType=\"{}\" Center=\"{}\">\n", in, aname,
+                     vector ? "Vector" : "Scalar", center);
+    item(vector ? fmt::format("{} 3", n) : fmt::format("{}", n), type, precision, ds);
+    x << fmt::format("{} </Attribute>\n", in);
   };
-  scalar("radius", "/particles/radius", np, "Node");
-  scalar("omega", "/particles/omega", np, "Node");
-  scalar("theta", "/particles/theta", np, "Node");
-  vector("velocity", "/particles/velocity", np, "Node");
-  vector("force", "/particles/force", np, "Node");
-  x << "  </Grid>\n";
-  if (nc > 0) {
-    x << fmt::format("  <Grid Name=\"contacts\" GridType=\"Uniform\">\n   <Time Value=\"{}\"/>\n",
-                     time);
+  const auto lines = [&](const char* gname, const char* group, std::size_t n) {
+    x << fmt::format("{}<Grid Name=\"{}\" GridType=\"Uniform\">\n", in, gname);
     x << fmt::format(
-        "   <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"{}\">\n",
-        nc);
-    x << fmt::format(
-        "    <DataItem Dimensions=\"{} 2\" NumberType=\"Int\" Precision=\"4\" "
-        "Format=\"HDF\">{}:/contacts/lines</DataItem>\n",
-        nc, h5name);
-    x << "   </Topology>\n   <Geometry GeometryType=\"XYZ\">\n";
-    x << fmt::format(
-        "    <DataItem Dimensions=\"{} 3\" NumberType=\"Float\" Precision=\"8\" "
-        "Format=\"HDF\">{}:/contacts/points</DataItem>\n",
-        2 * nc, h5name);
-    x << "   </Geometry>\n";
-    scalar("normal_force", "/contacts/normal_force", nc, "Cell");
-    scalar("shear_force", "/contacts/shear_force", nc, "Cell");
-    scalar("rolling_moment", "/contacts/rolling_moment", nc, "Cell");
-    x << "  </Grid>\n";
+        "{} <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"{}\">\n",
+        in, n);
+    item(fmt::format("{} 2", n), "Int", 4, fmt::format("/{}/lines", group));
+    x << fmt::format("{} </Topology>\n{} <Geometry GeometryType=\"XYZ\">\n", in, in);
+    item(fmt::format("{} 3", 2 * n), "Float", 8, fmt::format("/{}/points", group));
+    x << fmt::format("{} </Geometry>\n", in);
+  };
+  x << fmt::format("{}<Grid Name=\"particles\" GridType=\"Uniform\">\n", in);
+  x << fmt::format("{} <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\"/>\n", in,
+                   s.particles);
+  x << fmt::format("{} <Geometry GeometryType=\"XYZ\">\n", in);
+  item(fmt::format("{} 3", s.particles), "Float", 8, "/particles/position");
+  x << fmt::format("{} </Geometry>\n", in);
+  attribute("id", "/particles/id", s.particles, false, "Node", "Int", 8);
+  attribute("radius", "/particles/radius", s.particles, false, "Node");
+  attribute("omega", "/particles/omega", s.particles, false, "Node");
+  attribute("theta", "/particles/theta", s.particles, false, "Node");
+  attribute("velocity", "/particles/velocity", s.particles, true, "Node");
+  attribute("force", "/particles/force", s.particles, true, "Node");
+  x << fmt::format("{}</Grid>\n", in);
+  if (s.contacts > 0) {  // a grid of no cells is not valid XDMF
+    lines("contacts", "contacts", s.contacts);
+    attribute("normal_force", "/contacts/normal_force", s.contacts, false, "Cell");
+    attribute("shear_force", "/contacts/shear_force", s.contacts, false, "Cell");
+    attribute("rolling_moment", "/contacts/rolling_moment", s.contacts, false, "Cell");
+    x << fmt::format("{}</Grid>\n", in);
   }
-  x << " </Domain>\n</Xdmf>\n";
-  if (!x) throw std::runtime_error(path + ": cannot write XDMF file");
+  if (s.walls > 0) {
+    lines("walls", "walls", s.walls);
+    x << fmt::format("{}</Grid>\n", in);
+  }
+  x << fmt::format("{}</Grid>\n", pad);
+}
+
+const char* kXdmfHead = "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"2.0\">\n <Domain>\n";
+const char* kXdmfTail = " </Domain>\n</Xdmf>\n";
+
+/// Writes `text` to `path` through a temporary file (a failed write leaves no partial file).
+void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream x(tmp, std::ios::binary);
+    x << text;
+    x.flush();
+    if (!x) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw std::runtime_error(path + ": cannot write XDMF file (disk full?)");
+    }
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+/// A dataset with its `units` attribute ("1": dimensionless, ids and indices).
+template <class T>
+void write_with_units(H5File& f, const std::string& name, const std::vector<T>& v, std::size_t cols,
+                      const char* units) {
+  f.write(name, v, cols);
+  f.text_attr(name, "units", units);
 }
 
 }  // namespace
@@ -98,6 +131,10 @@ void write_snapshot(const std::string& base, const Simulation& sim, const std::s
       std::filesystem::remove(b, ec);
     }
   } guard{tmp, base + ".xdmf.tmp"};
+  SnapshotShape shape;
+  shape.h5name = std::filesystem::path(h5path).filename().string();
+  shape.time = sim.time();
+  shape.particles = n;
   {
     H5File f(tmp, 'w');
     f.group("/particles");
@@ -116,13 +153,13 @@ void write_snapshot(const std::string& base, const Simulation& sim, const std::s
       om[k] = p.w[q];
       th[k] = p.theta[q];
     }
-    f.write("/particles/id", ids);
-    f.write("/particles/position", pos, 3);
-    f.write("/particles/radius", rad);
-    f.write("/particles/velocity", vel, 3);
-    f.write("/particles/omega", om);
-    f.write("/particles/theta", th);
-    f.write("/particles/force", frc, 3);
+    write_with_units(f, "/particles/id", ids, 1, "1");
+    write_with_units(f, "/particles/position", pos, 3, "m");
+    write_with_units(f, "/particles/radius", rad, 1, "m");
+    write_with_units(f, "/particles/velocity", vel, 3, "m/s");
+    write_with_units(f, "/particles/omega", om, 1, "rad/s");
+    write_with_units(f, "/particles/theta", th, 1, "rad");
+    write_with_units(f, "/particles/force", frc, 3, "N/m");
 
     const PairContacts& c = sim.pair_contacts();
     std::vector<std::int64_t> id1, id2;
@@ -147,16 +184,17 @@ void write_snapshot(const std::string& base, const Simulation& sim, const std::s
       fs.push_back(c.fs[k]);
       mr.push_back(c.moment[k]);
     }
+    shape.contacts = id1.size();
     f.group("/contacts");
-    f.write("/contacts/id1", id1);
-    f.write("/contacts/id2", id2);
-    f.write("/contacts/points", pts, 3);
-    f.write("/contacts/lines", lines, 2);
-    f.write("/contacts/contact_point", cpt, 3);
-    f.write("/contacts/normal", nrm, 3);
-    f.write("/contacts/normal_force", fn);
-    f.write("/contacts/shear_force", fs);
-    f.write("/contacts/rolling_moment", mr);
+    write_with_units(f, "/contacts/id1", id1, 1, "1");
+    write_with_units(f, "/contacts/id2", id2, 1, "1");
+    write_with_units(f, "/contacts/points", pts, 3, "m");
+    write_with_units(f, "/contacts/lines", lines, 2, "1");
+    write_with_units(f, "/contacts/contact_point", cpt, 3, "m");
+    write_with_units(f, "/contacts/normal", nrm, 3, "1");
+    write_with_units(f, "/contacts/normal_force", fn, 1, "N/m");
+    write_with_units(f, "/contacts/shear_force", fs, 1, "N/m");
+    write_with_units(f, "/contacts/rolling_moment", mr, 1, "N m/m");
 
     const WallContacts& wc = sim.wall_contacts();
     const auto& walls = sim.walls();
@@ -174,40 +212,74 @@ void write_snapshot(const std::string& base, const Simulation& sim, const std::s
       wfs.push_back(wc.fs[k]);
     }
     f.group("/wall_contacts");
-    f.write("/wall_contacts/particle_id", wpid);
-    f.write("/wall_contacts/wall", wid);
-    f.write("/wall_contacts/contact_point", wcp, 3);
-    f.write("/wall_contacts/normal_force", wfn);
-    f.write("/wall_contacts/shear_force", wfs);
+    write_with_units(f, "/wall_contacts/particle_id", wpid, 1, "1");
+    write_with_units(f, "/wall_contacts/wall", wid, 1, "1");
+    write_with_units(f, "/wall_contacts/contact_point", wcp, 3, "m");
+    write_with_units(f, "/wall_contacts/normal_force", wfn, 1, "N/m");
+    write_with_units(f, "/wall_contacts/shear_force", wfs, 1, "N/m");
 
     f.group("/walls");
-    std::vector<double> wa, wb, wv, wf;
+    std::vector<double> wa, wb, wv, wf, wpts;
+    std::vector<std::int32_t> wlines;
     std::string names;
     for (const auto& wl : walls) {
+      const auto m = static_cast<std::int32_t>(wlines.size() / 2);
       wa.insert(wa.end(), {wl.a.x, wl.a.y});
       wb.insert(wb.end(), {wl.b.x, wl.b.y});
       wv.insert(wv.end(), {wl.velocity.x, wl.velocity.y});
       wf.insert(wf.end(), {wl.force.x, wl.force.y});
+      wpts.insert(wpts.end(), {wl.a.x, wl.a.y, 0.0, wl.b.x, wl.b.y, 0.0});
+      wlines.insert(wlines.end(), {2 * m, 2 * m + 1});
       names += (names.empty() ? "" : ",") + wl.name;
     }
-    f.write("/walls/a", wa, 2);
-    f.write("/walls/b", wb, 2);
-    f.write("/walls/velocity", wv, 2);
-    f.write("/walls/force", wf, 2);
-    f.attr("/walls", "names", names);
+    shape.walls = walls.size();
+    write_with_units(f, "/walls/a", wa, 2, "m");
+    write_with_units(f, "/walls/b", wb, 2, "m");
+    write_with_units(f, "/walls/velocity", wv, 2, "m/s");
+    write_with_units(f, "/walls/force", wf, 2, "N/m");
+    write_with_units(f, "/walls/points", wpts, 3, "m");
+    write_with_units(f, "/walls/lines", wlines, 2, "1");
+    f.text_attr("/walls", "names", names);
 
-    f.attr("/", "time", sim.time());
+    f.attr("/", "time_s", sim.time());
     f.attr("/", "step", static_cast<std::int64_t>(sim.step_count()));
-    f.attr("/", "dt", sim.time_step());
-    f.attr("/", "label", label);
+    f.attr("/", "dt_s", sim.time_step());
+    f.text_attr("/", "label", label);
     for (const auto& [k, v] : extra) f.attr("/", k, v);
     f.flush();
-    write_xdmf(base + ".xdmf.tmp", std::filesystem::path(h5path).filename().string(), n, id1.size(),
-               sim.time());
   }
+  std::string x = kXdmfHead;
+  {
+    std::ostringstream g;
+    write_grids(g, shape, label, "  ");
+    x += g.str();
+  }
+  x += kXdmfTail;
+  write_text_atomic(base + ".xdmf.tmp", x);  // renamed below, with the .h5
   std::filesystem::rename(tmp, h5path);
   std::filesystem::rename(base + ".xdmf.tmp", base + ".xdmf");
   guard.armed = false;
+}
+
+void write_snapshot_series(const std::string& xdmf_path, const std::vector<std::string>& h5_files) {
+  const std::filesystem::path dir = std::filesystem::path(xdmf_path).parent_path();
+  std::string x = kXdmfHead;
+  x += "  <Grid Name=\"series\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  for (std::size_t k = 0; k < h5_files.size(); ++k) {
+    const H5File f((dir / h5_files[k]).string(), 'r');
+    SnapshotShape s;
+    s.h5name = h5_files[k];
+    s.time = f.attr_double("/", "time_s");
+    s.particles = f.rows("/particles/id");
+    s.contacts = f.rows("/contacts/id1");
+    s.walls = f.rows("/walls/a");
+    std::ostringstream g;
+    write_grids(g, s, fmt::format("frame{}", k), "   ");
+    x += g.str();
+  }
+  x += "  </Grid>\n";
+  x += kXdmfTail;
+  write_text_atomic(xdmf_path, x);
 }
 
 }  // namespace gs

@@ -72,6 +72,24 @@ std::string value_text(const nlohmann::json& v) {
 
 }  // namespace
 
+std::string case_parameter_unit(const std::string& path) {
+  const auto parts = split_path(path);
+  const std::string& key = parts.back();
+  const std::string group = parts.size() > 1 ? parts.front() : "";
+  if (key == "normal_stress" || key == "lateral_stress") return "Pa";
+  if (key == "density") return "kg_per_m3";
+  if (key == "normal_stiffness" || key == "shear_stiffness") return "N_per_m_per_m";
+  if (key == "speed" || key == "max_speed" || key == "lateral_max_speed" ||
+      key == "max_particle_speed")
+    return "m_per_s";
+  if (group == "box" && (key == "length" || key == "height" || key == "extension_length"))
+    return "m";
+  if (key == "displacement" || key == "interval" || key == "snapshot_interval" ||
+      key == "shear_band_half_width")
+    return "m";
+  return "";
+}
+
 std::string dimension_value_text(const nlohmann::json& v) {
   return value_text(v);
 }
@@ -155,6 +173,8 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
                 "shear_displacement; or a dotted path such as contact.ball_wall.friction)",
                 d.parameter));
     }
+    d.unit = d.parameter == "sample" ? "" : case_parameter_unit(d.path);
+    d.column = d.unit.empty() ? d.parameter : d.parameter + "_" + d.unit;
     const std::string key = d.parameter == "sample" ? "sample" : d.path;
     if (!seen_paths.insert(key).second)
       dn.child("parameter").fail("this parameter is already a dimension");

@@ -23,9 +23,11 @@
 namespace gs {
 
 struct StudyDimension {
-  std::string parameter;               ///< as written in the study file
-  std::string path;                    ///< dotted path in the case JSON ("" for sample)
-  std::string label;                   ///< short label used in case ids
+  std::string parameter;  ///< as written in the study file
+  std::string path;       ///< dotted path in the case JSON ("" for sample)
+  std::string label;      ///< short label used in case ids
+  std::string unit;       ///< unit of the values as written (SI: "Pa", "m", "m_per_s"; "" if none)
+  std::string column;     ///< column name in the collected tables: parameter, then _<unit> if any
   std::vector<nlohmann::json> values;  ///< numbers (or sample names)
 };
 
@@ -62,6 +64,10 @@ const StudyCase* find_case(const Study& s, const std::string& id);
 /// A dimension value as written in ids and tables: sample names as they are, numbers in their
 /// shortest exact form ("0", "0.3", "150000", "1e-05").
 std::string dimension_value_text(const nlohmann::json& v);
+
+/// The SI unit of a case parameter (dotted path in the case JSON) as written in column names:
+/// "Pa", "m", "m_per_s", "kg_per_m3", "N_per_m_per_m"; "" for dimensionless values and counts.
+std::string case_parameter_unit(const std::string& path);
 
 /// The most replicates a study may ask for.
 constexpr int kMaxReplicates = 1000;

@@ -476,7 +476,7 @@ int study_collect(const StudyOptions& o) {
   }
   // Every numeric top-level key of the summaries, except the names of the identifying columns.
   std::set<std::string> taken = {"case", "cell", "replicate", "seed", "wall_seconds"};
-  for (const auto& d : s.dimensions) taken.insert(d.parameter);
+  for (const auto& d : s.dimensions) taken.insert({d.parameter, d.column});
   std::set<std::string> numeric;
   for (const auto& [id, sum] : summaries)
     for (const auto& [key, v] : sum.items())
@@ -488,7 +488,7 @@ int study_collect(const StudyOptions& o) {
 
   // summary.csv: one row per case with a summary.
   std::string csv = "case";
-  for (const auto& d : s.dimensions) csv += "," + d.parameter;
+  for (const auto& d : s.dimensions) csv += "," + d.column;
   csv += ",replicate,seed";
   for (const auto& m : metrics) csv += "," + m;
   csv += ",wall_seconds\n";
@@ -523,7 +523,7 @@ int study_collect(const StudyOptions& o) {
   }
   std::map<std::string, std::map<std::string, MeanInterval>> stats;  // cell -> metric -> stats
   std::string cells_csv = "cell";
-  for (const auto& d : s.dimensions) cells_csv += "," + d.parameter;
+  for (const auto& d : s.dimensions) cells_csv += "," + d.column;
   cells_csv += ",replicates,replicates_done";
   for (const auto& m : metrics)
     cells_csv += fmt::format(",{0}_mean,{0}_sd,{0}_n,{0}_ci95_low,{0}_ci95_high", m);
@@ -563,7 +563,7 @@ int study_collect(const StudyOptions& o) {
       for (const auto& m : kPivotMetrics) {
         if (std::find(metrics.begin(), metrics.end(), m) == metrics.end()) continue;
         for (const bool ci : {false, true}) {
-          std::string t = rows.parameter + "\\" + cols.parameter;
+          std::string t = rows.column + "\\" + cols.column;
           for (const auto& cv : cols.values) t += "," + dimension_value_text(cv);
           t += "\n";
           for (const auto& rv : rows.values) {

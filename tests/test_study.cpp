@@ -423,7 +423,15 @@ TEST(StudyCollect, MoreDimensionsGiveOnePivotPerValueOfTheOthers) {
   Csv cells = read_csv(f.results / "cells.csv");
   ASSERT_EQ(cells.rows.size(), 4u);
   EXPECT_EQ(cells.rows[3]["cell"], "coarse-mur0.3-sn200000");
-  EXPECT_EQ(cells.rows[3]["normal_stress"], "200000");
+  // The dimension's column names its unit (the values as in the study and the ids, Pa).
+  EXPECT_EQ(cells.rows[3]["normal_stress_Pa"], "200000");
+  EXPECT_EQ(cells.rows[3].count("normal_stress"), 0u);
+  const std::string summary = slurp(f.results / "summary.csv");
+  EXPECT_EQ(summary.substr(0, summary.find('\n'))
+                .find("case,sample,rolling_friction,normal_stress_Pa,"
+                      "replicate,seed,"),
+            0u)
+      << summary;
   EXPECT_EQ(cells.rows[3]["peak_shear_stress_kPa_mean"], "82");
   EXPECT_EQ(slurp(f.results / "pivot_peak_shear_stress_kPa-sn100000.csv"),
             "sample\\rolling_friction,0,0.3\ncoarse,50,\n");
@@ -432,6 +440,27 @@ TEST(StudyCollect, MoreDimensionsGiveOnePivotPerValueOfTheOthers) {
   EXPECT_TRUE(std::filesystem::exists(f.results / "pivot_peak_shear_stress_kPa_ci95-sn200000.csv"));
   EXPECT_FALSE(std::filesystem::exists(f.results / "pivot_peak_shear_stress_kPa.csv"));
   std::filesystem::remove_all(f.root);
+}
+
+TEST(Study, DimensionColumnsNameTheUnitOfTheirValues) {
+  EXPECT_EQ(case_parameter_unit("normal_stress"), "Pa");
+  EXPECT_EQ(case_parameter_unit("consolidation.lateral_stress"), "Pa");
+  EXPECT_EQ(case_parameter_unit("shear.speed"), "m_per_s");
+  EXPECT_EQ(case_parameter_unit("shear.displacement"), "m");
+  EXPECT_EQ(case_parameter_unit("box.length"), "m");
+  EXPECT_EQ(case_parameter_unit("box.shear_plane_fraction"), "");
+  EXPECT_EQ(case_parameter_unit("density"), "kg_per_m3");
+  EXPECT_EQ(case_parameter_unit("contact.ball_wall.normal_stiffness"), "N_per_m_per_m");
+  EXPECT_EQ(case_parameter_unit("contact.ball_ball.rolling_friction"), "");
+  EXPECT_EQ(case_parameter_unit("consolidation.max_steps"), "");
+  EXPECT_EQ(case_parameter_unit("output.snapshot_interval"), "m");
+  nlohmann::json j = base_study();
+  j["matrix"].push_back({{"parameter", "shear_speed"}, {"values", {0.005, 0.01}}});
+  const Study s = parse_study(j, "units.json");
+  ASSERT_EQ(s.dimensions.size(), 3u);
+  EXPECT_EQ(s.dimensions[0].column, "sample");
+  EXPECT_EQ(s.dimensions[1].column, "rolling_friction");
+  EXPECT_EQ(s.dimensions[2].column, "shear_speed_m_per_s");
 }
 
 }  // namespace

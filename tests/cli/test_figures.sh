@@ -456,6 +456,18 @@ else
   fail "report.py on the 3-dimension study: $(grep '^## ' X/REPORT.md | tr '\n' ';')"
 fi
 
+# The same results as kept in the repository (the collected tables and time series, no study.json
+# and no case folders): the dimension columns with their units (normal_stress_Pa) are read as the
+# dimension normal_stress.
+mkdir -p XK/timeseries
+cp X/summary.csv X/cells.csv X/pivot_*.csv XK/ && cp X/timeseries/*.csv XK/timeseries/
+if head -n 1 XK/summary.csv | grep -q '^case,sample,rolling_friction,normal_stress_Pa,replicate,seed,' &&
+  figures XK --formats png > figures-xk.log 2>&1 && [[ -s XK/figures/metrics_vs_normal_stress.png ]]; then
+  pass "a kept folder with normal_stress_Pa: figures per normal stress"
+else
+  fail "the kept 3-dimension folder: $(head -n 1 XK/summary.csv | cut -c1-80); $(tail -n 3 figures-xk.log)"
+fi
+
 # --- 4. n = 1: the quick study and the committed results ---------------------------------------
 results="$work/quick"
 start=$SECONDS

@@ -158,7 +158,7 @@ check_header() {  # file, expected first line
     fail "$1: header is \"$got\", expected \"$2\""
   fi
 }
-check_header out_valid/timeseries.csv "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,lateral_stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J,strain_J,friction_J,rolling_J,damping_J,work_J,unbalanced_ratio,servo_error,time_s,step"
+check_header out_valid/timeseries.csv "shear_disp_mm,shear_stress_kPa,shear_stress_corrected_kPa,normal_stress_kPa,lateral_stress_kPa,vertical_disp_mm,coordination,coordination_mech,porosity,kinetic_J_per_m,strain_J_per_m,friction_J_per_m,rolling_J_per_m,damping_J_per_m,work_J_per_m,unbalanced_ratio,servo_error,time_s,step"
 check_header out_valid/circles.csv "stage,row,col,x_mm,y_mm,radius_mm,porosity,coordination,fabric_100_160,anisotropy,contacts"
 check_header out_valid/porosity_profile.csv "stage,y_mm,porosity"
 check_header out_valid/porosity_map.csv "stage,ix,iy,x_mm,y_mm,porosity"

@@ -71,9 +71,9 @@ check_header() {  # file, expected first line
     fail "$1: header is \"$got\", expected \"$2\""
   fi
 }
-check_header out_valid/particles.csv "t,id,x,y,vx,vy,omega,theta"
-check_header out_valid/walls.csv "t,wall,fx,fy"
-check_header out_valid/energy.csv "t,kinetic,strain,friction,rolling,damping,work"
+check_header out_valid/particles.csv "time_s,id,x_m,y_m,vx_m_per_s,vy_m_per_s,omega_rad_per_s,theta_rad"
+check_header out_valid/walls.csv "time_s,wall,fx_N_per_m,fy_N_per_m"
+check_header out_valid/energy.csv "time_s,kinetic_J_per_m,strain_J_per_m,friction_J_per_m,rolling_J_per_m,damping_J_per_m,work_J_per_m"
 
 if [[ -s out_valid/particles.csv ]]; then
   # Rows at t = 0 (one per particle) and at the final time, which is the first multiple of dt at or
