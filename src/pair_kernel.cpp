@@ -26,48 +26,43 @@ double sum_lanes(const std::array<double, kLanes>& p) {
 
 }  // namespace
 
-void pack_particle_records(double* rec, const double* x, const double* y, const double* r,
-                           const double* vx, const double* vy, const double* w, std::int64_t lo,
-                           std::int64_t hi) {
-  std::int64_t q = lo;
-#ifdef GRANSHEAR_PAIR_AVX512
-  // Eight particles at a time: the 8 x 8 transpose of (x, y, r, 0, vx, vy, w, 0).
-  const __m512d z = _mm512_setzero_pd();
-  for (; q + 8 <= hi; q += 8) {
-    const __m512d X = _mm512_loadu_pd(x + q), Y = _mm512_loadu_pd(y + q);
-    const __m512d R = _mm512_loadu_pd(r + q), VX = _mm512_loadu_pd(vx + q);
-    const __m512d VY = _mm512_loadu_pd(vy + q), W = _mm512_loadu_pd(w + q);
-    // 128-bit blocks of particle pairs: u0 = (x0 y0 | x2 y2 | x4 y4 | x6 y6), u1 the odd ones.
-    const __m512d u0 = _mm512_unpacklo_pd(X, Y), u1 = _mm512_unpackhi_pd(X, Y);
-    const __m512d u2 = _mm512_unpacklo_pd(R, z), u3 = _mm512_unpackhi_pd(R, z);
-    const __m512d u4 = _mm512_unpacklo_pd(VX, VY), u5 = _mm512_unpackhi_pd(VX, VY);
-    const __m512d u6 = _mm512_unpacklo_pd(W, z), u7 = _mm512_unpackhi_pd(W, z);
-    // 0x88 takes blocks 0, 2 of each operand, 0xDD blocks 1, 3.
-    const __m512d s0 = _mm512_shuffle_f64x2(u0, u2, 0x88), s1 = _mm512_shuffle_f64x2(u4, u6, 0x88);
-    const __m512d s2 = _mm512_shuffle_f64x2(u0, u2, 0xDD), s3 = _mm512_shuffle_f64x2(u4, u6, 0xDD);
-    const __m512d s4 = _mm512_shuffle_f64x2(u1, u3, 0x88), s5 = _mm512_shuffle_f64x2(u5, u7, 0x88);
-    const __m512d s6 = _mm512_shuffle_f64x2(u1, u3, 0xDD), s7 = _mm512_shuffle_f64x2(u5, u7, 0xDD);
-    double* out = rec + 8 * q;
-    _mm512_store_pd(out, _mm512_shuffle_f64x2(s0, s1, 0x88));       // particle q
-    _mm512_store_pd(out + 8, _mm512_shuffle_f64x2(s4, s5, 0x88));   // q + 1
-    _mm512_store_pd(out + 16, _mm512_shuffle_f64x2(s2, s3, 0x88));  // q + 2
-    _mm512_store_pd(out + 24, _mm512_shuffle_f64x2(s6, s7, 0x88));  // q + 3
-    _mm512_store_pd(out + 32, _mm512_shuffle_f64x2(s0, s1, 0xDD));  // q + 4
-    _mm512_store_pd(out + 40, _mm512_shuffle_f64x2(s4, s5, 0xDD));  // q + 5
-    _mm512_store_pd(out + 48, _mm512_shuffle_f64x2(s2, s3, 0xDD));  // q + 6
-    _mm512_store_pd(out + 56, _mm512_shuffle_f64x2(s6, s7, 0xDD));  // q + 7
+FixedPoint FixedPoint::for_contacts(double kn_max, double r_max) {
+  FixedPoint f;
+  const double f_max = kn_max * 2.0 * r_max;
+  if (!(f_max > 0.0) || !std::isfinite(f_max)) return f;
+  // 2^e > f_max: q = 2^(e - 55) puts f_max below 2^55 q; torques |R F_s| + |M| < 2 r_max f_max
+  // for mu, mu_r <= 1, so the same for r_max f_max.
+  const int e_force = std::ilogb(f_max) + 1;
+  const int e_torque = std::ilogb(f_max * r_max) + 1;
+  f.q_force = std::ldexp(1.0, e_force - kBits);
+  f.q_torque = std::ldexp(1.0, e_torque - kBits);
+  f.inv_force = std::ldexp(1.0, kBits - e_force);
+  f.inv_torque = std::ldexp(1.0, kBits - e_torque);
+  return f;
+}
+
+void pack_particle_records(double* rec, const Particles& p, std::int64_t lo, std::int64_t hi) {
+  for (std::int64_t q = lo; q < hi; ++q) {
+    double* out = rec + kRecordSize * q;
+    out[kRecX] = p.x[q];
+    out[kRecY] = p.y[q];
+    out[kRecR] = p.r[q];
+    out[kRecInvM] = p.inv_m[q];
+    out[kRecVx] = p.vx[q];
+    out[kRecVy] = p.vy[q];
+    out[kRecW] = p.w[q];
+    out[kRecInvI] = p.inv_i[q];
   }
-#endif
-  for (; q < hi; ++q) {
-    double* out = rec + 8 * q;
-    out[0] = x[q];
-    out[1] = y[q];
-    out[2] = r[q];
-    out[3] = 0.0;
-    out[4] = vx[q];
-    out[5] = vy[q];
-    out[6] = w[q];
-    out[7] = 0.0;
+}
+
+void unpack_particle_records(const double* rec, Particles& p, std::int64_t lo, std::int64_t hi) {
+  for (std::int64_t q = lo; q < hi; ++q) {
+    const double* in = rec + kRecordSize * q;
+    p.x[q] = in[kRecX];
+    p.y[q] = in[kRecY];
+    p.vx[q] = in[kRecVx];
+    p.vy[q] = in[kRecVy];
+    p.w[q] = in[kRecW];
   }
 }
 
@@ -78,8 +73,10 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
   for (std::int32_t k = lo; k < hi; ++k) {
     const int lane = (k - lo) & (kLanes - 1);
     const std::int32_t i = d.ci[k], j = d.cj[k];
-    const double dx = d.x[j] - d.x[i], dy = d.y[j] - d.y[i];
-    const double rsum = d.r[i] + d.r[j];
+    const double* __restrict pi = d.rec + kRecordSize * static_cast<std::size_t>(i);
+    const double* __restrict pj = d.rec + kRecordSize * static_cast<std::size_t>(j);
+    const double dx = pj[kRecX] - pi[kRecX], dy = pj[kRecY] - pi[kRecY];
+    const double rsum = pi[kRecR] + pj[kRecR];
     const double d2 = dx * dx + dy * dy;
     if (d2 > rsum * rsum || d2 == 0.0) {
       // Not touching: no force, and the history is reset. Energy left in the shear and rolling
@@ -95,31 +92,34 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
     const double dist = std::sqrt(d2);
     const double inv = 1.0 / dist;
     const Vec2 nrm{dx * inv, dy * inv};
-    const double m_eff = c.dashpots ? 1.0 / (d.inv_m[i] + d.inv_m[j]) : 0.0;
+    const double m_eff = c.dashpots ? 1.0 / (pi[kRecInvM] + pj[kRecInvM]) : 0.0;
     ContactHistory h{d.fs[k], d.moment[k]};
-    const ContactResult res =
-        evaluate_contact(c, nrm, rsum - dist, Vec2{d.vx[j] - d.vx[i], d.vy[j] - d.vy[i]}, d.w[i],
-                         d.w[j], d.r[i], d.r[j], d.rbar[k], d.inv_rbar2[k], m_eff, d.dt, h);
+    const ContactResult res = evaluate_contact(
+        c, nrm, rsum - dist, Vec2{pj[kRecVx] - pi[kRecVx], pj[kRecVy] - pi[kRecVy]}, pi[kRecW],
+        pj[kRecW], pi[kRecR], pj[kRecR], d.rbar[k], d.inv_rbar2[k], m_eff, d.dt, h);
     d.fs[k] = h.shear_force;
     d.moment[k] = h.moment;
     d.fn[k] = res.normal_force;
-    double* __restrict ai = d.acc + 4 * static_cast<std::size_t>(i);
-    double* __restrict aj = d.acc + 4 * static_cast<std::size_t>(j);
-    ai[0] -= res.force_on_j.x;
-    ai[1] -= res.force_on_j.y;
-    ai[2] += res.torque_i;
-    aj[0] += res.force_on_j.x;
-    aj[1] += res.force_on_j.y;
-    aj[2] += res.torque_j;
+    const std::int64_t fx = to_fixed(res.force_on_j.x, d.fixed.inv_force);
+    const std::int64_t fy = to_fixed(res.force_on_j.y, d.fixed.inv_force);
+    const std::int32_t jw = j >= d.j_split ? j + d.j_shift : j;
+    std::int64_t* __restrict ai = d.acc + 4 * static_cast<std::size_t>(i);
+    std::int64_t* __restrict aj = d.acc + 4 * static_cast<std::size_t>(jw);
+    ai[0] -= fx;
+    ai[1] -= fy;
+    ai[2] += to_fixed(res.torque_i, d.fixed.inv_torque);
+    aj[0] += fx;
+    aj[1] += fy;
+    aj[2] += to_fixed(res.torque_j, d.fixed.inv_torque);
     e_slip[lane] += res.slip_energy;
     e_roll[lane] += res.rolling_energy;
     if (c.dashpots) {
       d.dash_fx[i] -= res.dashpot_on_j.x;
       d.dash_fy[i] -= res.dashpot_on_j.y;
-      d.dash_t[i] -= d.r[i] * res.dashpot_torque;
+      d.dash_t[i] -= pi[kRecR] * res.dashpot_torque;
       d.dash_fx[j] += res.dashpot_on_j.x;
       d.dash_fy[j] += res.dashpot_on_j.y;
-      d.dash_t[j] -= d.r[j] * res.dashpot_torque;
+      d.dash_t[j] -= pj[kRecR] * res.dashpot_torque;
     }
   }
   return {sum_lanes(e_slip), sum_lanes(e_roll)};
@@ -154,146 +154,211 @@ inline void load_records(const double* rec, const std::int32_t* idx, int c, __m5
 // Each line below is the vector form of one line of pair_forces_scalar/evaluate_contact, with the
 // same operands in the same order (no FMA: the build disables contraction), so every lane rounds
 // as the scalar code does. Comparisons use the predicates that treat NaN as the scalar code does.
+// Each line below is the vector form of one line of pair_forces_scalar/evaluate_contact, with the
+// same operands in the same order (no FMA: the build disables contraction), so every lane rounds
+// as the scalar code does. Comparisons use the predicates that treat NaN as the scalar code does.
+
+/// One group of eight consecutive contacts through the stages of the loop (see simd_range).
+struct Group {
+  __mmask8 valid, touch;
+  alignas(32) std::int32_t bi[kLanes], bj[kLanes], bjw[kLanes];
+  __m512d xi, yi, ri, xj, yj, rj, dx, dy, rsum, d2;
+  __m512d fx, fy, ti, tj, fs_new, m_new, fn, slip, roll;
+};
+
+struct Consts {
+  __m512d zero, one, sign, minus_half, kn, ks, mu, mur, hik, dt, inv_f, inv_t;
+  __m512i izero;
+  __m256i split, shift;
+};
+
+/// Indices, positions from the records, distance; which lanes touch.
+inline void stage_geometry(const PairKernelData& d, const Consts& c, std::int32_t k,
+                           std::int32_t hi, Group& g) {
+  const int nv = std::min<std::int32_t>(kLanes, hi - k);
+  // Lanes past the end take the first lane's particle i: they read it and add 0 to it, a
+  // particle this range writes anyway (a particle of another range would be a data race).
+  g.valid = static_cast<__mmask8>(nv == kLanes ? 0xFF : (1u << nv) - 1u);
+  const __m256i first = _mm256_set1_epi32(d.ci[k]);
+  const __m256i vi = _mm256_mask_loadu_epi32(first, g.valid, d.ci + k);
+  const __m256i vj = _mm256_mask_loadu_epi32(first, g.valid, d.cj + k);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(g.bi), vi);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(g.bj), vj);
+  // Particles j at or above j_split are written at j + j_shift (a run boundary).
+  const __m256i vjw = _mm256_mask_add_epi32(vj, _mm256_cmpge_epi32_mask(vj, c.split), vj, c.shift);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(g.bjw), vjw);
+  load_records(d.rec, g.bi, 0, g.xi, g.yi, g.ri);
+  load_records(d.rec, g.bj, 0, g.xj, g.yj, g.rj);
+  g.dx = _mm512_sub_pd(g.xj, g.xi);
+  g.dy = _mm512_sub_pd(g.yj, g.yi);
+  g.rsum = _mm512_add_pd(g.ri, g.rj);
+  g.d2 = _mm512_add_pd(_mm512_mul_pd(g.dx, g.dx), _mm512_mul_pd(g.dy, g.dy));
+  // touching = !(d2 > rsum^2 || d2 == 0)
+  g.touch =
+      _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(g.d2, _mm512_mul_pd(g.rsum, g.rsum), _CMP_NGT_UQ),
+                              g.d2, c.zero, _CMP_NEQ_UQ) &
+      g.valid;
+}
+
+/// The contact law of the touching lanes (evaluate_contact); the opened springs' energy.
+template <bool Rolling>
+inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, Group& g) {
+  const __m512d zero = c.zero, sign = c.sign, minus_half = c.minus_half, hik = c.hik, dt = c.dt;
+  const __mmask8 valid = g.valid, touch = g.touch;
+  const __m512d fs_old = _mm512_maskz_loadu_pd(valid, d.fs + k);
+  const __m512d m_old = _mm512_maskz_loadu_pd(valid, d.moment + k);
+  const __m512d irb2 = _mm512_maskz_loadu_pd(valid, d.inv_rbar2 + k);
+  // Energy of the springs of contacts that opened: f0^2 / (2 ks), m0^2 / (2 ks rbar^2).
+  const __m512d open_slip = _mm512_mul_pd(_mm512_mul_pd(fs_old, fs_old), hik);
+  const __m512d open_roll = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(m_old, m_old), hik), irb2);
+  g.fx = g.fy = g.ti = g.tj = g.fs_new = g.m_new = g.fn = zero;
+  g.slip = open_slip;
+  g.roll = open_roll;
+  if (!touch) return;
+  const __m512d ri = g.ri, rj = g.rj;
+  __m512d vxi, vyi, wi, vxj, vyj, wj;
+  load_records(d.rec, g.bi, 4, vxi, vyi, wi);
+  load_records(d.rec, g.bj, 4, vxj, vyj, wj);
+  const __m512d dist = _mm512_sqrt_pd(g.d2);
+  const __m512d inv = _mm512_div_pd(c.one, dist);
+  const __m512d nx = _mm512_mul_pd(g.dx, inv), ny = _mm512_mul_pd(g.dy, inv);
+  const __m512d fnv = _mm512_mul_pd(c.kn, _mm512_sub_pd(g.rsum, dist));
+  const __m512d tx = _mm512_xor_pd(ny, sign), ty = nx;  // t = perp(n) = (-n_y, n_x)
+  const __m512d dvx = _mm512_sub_pd(vxj, vxi), dvy = _mm512_sub_pd(vyj, vyi);
+  // vt = dot(dv, t) - (wi ri + wj rj); du = vt dt
+  const __m512d vt = _mm512_sub_pd(_mm512_add_pd(_mm512_mul_pd(dvx, tx), _mm512_mul_pd(dvy, ty)),
+                                   _mm512_add_pd(_mm512_mul_pd(wi, ri), _mm512_mul_pd(wj, rj)));
+  const __m512d du = _mm512_mul_pd(vt, dt);
+  const __m512d fs_trial = _mm512_sub_pd(fs_old, _mm512_mul_pd(c.ks, du));
+  const __m512d fs_max = _mm512_mul_pd(c.mu, fnv);
+  // clamp_abs: std::min(std::max(x, -m), m)
+  const __m512d fs = _mm512_min_pd(fs_max, _mm512_max_pd(_mm512_xor_pd(fs_max, sign), fs_trial));
+  const __mmask8 sliding = _mm512_cmp_pd_mask(fs, fs_trial, _CMP_NEQ_UQ);
+  const __m512d e_s = _mm512_sub_pd(
+      _mm512_mul_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(fs_old, fs)), du),
+      _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(fs, fs), _mm512_mul_pd(fs_old, fs_old)), hik));
+  __m512d m = zero, e_r = zero, m_store = m_old;
+  if constexpr (Rolling) {
+    const __m512d rb = _mm512_maskz_loadu_pd(valid, d.rbar + k);
+    const __m512d kr = _mm512_mul_pd(_mm512_mul_pd(c.ks, rb), rb);
+    const __m512d dtheta = _mm512_mul_pd(_mm512_sub_pd(wi, wj), dt);
+    const __m512d m_trial = _mm512_sub_pd(m_old, _mm512_mul_pd(kr, dtheta));
+    const __m512d m_max = _mm512_mul_pd(_mm512_mul_pd(c.mur, rb), fnv);
+    m = _mm512_min_pd(m_max, _mm512_max_pd(_mm512_xor_pd(m_max, sign), m_trial));
+    const __m512d e = _mm512_sub_pd(
+        _mm512_mul_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(m_old, m)), dtheta),
+        _mm512_mul_pd(
+            _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(m, m), _mm512_mul_pd(m_old, m_old)), hik),
+            irb2));
+    e_r = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(m, m_trial, _CMP_NEQ_UQ), e);
+    m_store = m;
+  }
+  // force on j = fn n + fs t; torques -ri fs + m on i, -rj fs - m on j
+  g.fx = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(fnv, nx), _mm512_mul_pd(fs, tx)));
+  g.fy = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(fnv, ny), _mm512_mul_pd(fs, ty)));
+  g.ti = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(_mm512_xor_pd(ri, sign), fs), m));
+  g.tj = _mm512_maskz_mov_pd(touch, _mm512_sub_pd(_mm512_mul_pd(_mm512_xor_pd(rj, sign), fs), m));
+  g.fs_new = _mm512_maskz_mov_pd(touch, fs);
+  g.m_new = _mm512_maskz_mov_pd(touch, m_store);
+  g.fn = _mm512_maskz_mov_pd(touch, fnv);
+  g.slip = _mm512_mask_mov_pd(open_slip, touch, _mm512_maskz_mov_pd(sliding, e_s));
+  g.roll = _mm512_mask_mov_pd(open_roll, touch, e_r);
+}
+
+/// The history, fn and the dissipation of the group.
+inline void stage_store(const PairKernelData& d, std::int32_t k, const Group& g, __m512d& e_slip,
+                        __m512d& e_roll) {
+  _mm512_mask_storeu_pd(d.fs + k, g.valid, g.fs_new);
+  _mm512_mask_storeu_pd(d.moment + k, g.valid, g.m_new);
+  _mm512_mask_storeu_pd(d.fn + k, g.valid, g.fn);
+  e_slip = _mm512_mask_add_pd(e_slip, g.valid, e_slip, g.slip);
+  e_roll = _mm512_mask_add_pd(e_roll, g.valid, e_roll, g.roll);
+}
+
+/// Fixed point (see FixedPoint): each component rounded to an integer once, as the scalar loop
+/// does; lanes not touching or past the end hold +0.0, i.e. 0, and add nothing. Lane l adds
+/// (-F_x, -F_y, T_i, 0) to particle i's accumulator and (F_x, F_y, T_j, 0) to particle j's, each
+/// with one 4-wide integer add.
+inline void stage_scatter(const PairKernelData& d, const Consts& c, const Group& g) {
+  if (!g.touch) return;
+  const __m512i ifx = _mm512_cvtpd_epi64(_mm512_mul_pd(g.fx, c.inv_f));
+  const __m512i ify = _mm512_cvtpd_epi64(_mm512_mul_pd(g.fy, c.inv_f));
+  const __m512i iti = _mm512_cvtpd_epi64(_mm512_mul_pd(g.ti, c.inv_t));
+  const __m512i itj = _mm512_cvtpd_epi64(_mm512_mul_pd(g.tj, c.inv_t));
+  const __m512i nfx = _mm512_sub_epi64(c.izero, ifx), nfy = _mm512_sub_epi64(c.izero, ify);
+  const __m512i lo_idx = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
+  const __m512i hi_idx = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+  const __m512i abi_e = _mm512_unpacklo_epi64(nfx, nfy), abi_o = _mm512_unpackhi_epi64(nfx, nfy);
+  const __m512i abj_e = _mm512_unpacklo_epi64(ifx, ify), abj_o = _mm512_unpackhi_epi64(ifx, ify);
+  const __m512i ci_e = _mm512_unpacklo_epi64(iti, c.izero),
+                ci_o = _mm512_unpackhi_epi64(iti, c.izero);
+  const __m512i cj_e = _mm512_unpacklo_epi64(itj, c.izero),
+                cj_o = _mm512_unpackhi_epi64(itj, c.izero);
+  // Rows (A_l, B_l, C_l, 0) for two lanes per register: lanes 0 and 2 from the even-lane
+  // unpacks, lanes 4 and 6 from the same with the upper index set, 1/3/5/7 from the odd ones.
+  __m512i rows_i[4], rows_j[4];  // rows_x[q] holds lanes (0,2), (1,3), (4,6), (5,7)
+  rows_i[0] = _mm512_permutex2var_epi64(abi_e, lo_idx, ci_e);
+  rows_i[1] = _mm512_permutex2var_epi64(abi_o, lo_idx, ci_o);
+  rows_i[2] = _mm512_permutex2var_epi64(abi_e, hi_idx, ci_e);
+  rows_i[3] = _mm512_permutex2var_epi64(abi_o, hi_idx, ci_o);
+  rows_j[0] = _mm512_permutex2var_epi64(abj_e, lo_idx, cj_e);
+  rows_j[1] = _mm512_permutex2var_epi64(abj_o, lo_idx, cj_o);
+  rows_j[2] = _mm512_permutex2var_epi64(abj_e, hi_idx, cj_e);
+  rows_j[3] = _mm512_permutex2var_epi64(abj_o, hi_idx, cj_o);
+  std::int64_t* __restrict acc = d.acc;
+  for (int l = 0; l < kLanes; ++l) {
+    // lane l sits in register (l >> 2) * 2 + (l & 1), half (l >> 1) & 1
+    const int q = ((l >> 2) << 1) | (l & 1);
+    const bool upper = ((l >> 1) & 1) != 0;
+    const __m256i vi_row =
+        upper ? _mm512_extracti64x4_epi64(rows_i[q], 1) : _mm512_castsi512_si256(rows_i[q]);
+    const __m256i vj_row =
+        upper ? _mm512_extracti64x4_epi64(rows_j[q], 1) : _mm512_castsi512_si256(rows_j[q]);
+    auto* pi = reinterpret_cast<__m256i*>(acc + 4 * static_cast<std::size_t>(g.bi[l]));
+    _mm256_store_si256(pi, _mm256_add_epi64(_mm256_load_si256(pi), vi_row));
+    auto* pj = reinterpret_cast<__m256i*>(acc + 4 * static_cast<std::size_t>(g.bjw[l]));
+    _mm256_store_si256(pj, _mm256_add_epi64(_mm256_load_si256(pj), vj_row));
+  }
+}
+
 template <bool Rolling>
 PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi) {
-  const ContactConstants& c = d.c;
-  const __m512d zero = _mm512_setzero_pd();
-  const __m512d one = _mm512_set1_pd(1.0);
-  const __m512d sign = _mm512_set1_pd(-0.0);
-  const __m512d minus_half = _mm512_set1_pd(-0.5);
-  const __m512d kn = _mm512_set1_pd(c.kn), ks = _mm512_set1_pd(c.ks);
-  const __m512d mu = _mm512_set1_pd(c.mu), mur = _mm512_set1_pd(c.mur);
-  const __m512d hik = _mm512_set1_pd(c.half_inv_ks);
-  const __m512d dt = _mm512_set1_pd(d.dt);
-  __m512d e_slip = zero, e_roll = zero;
-  alignas(32) std::int32_t bi[kLanes], bj[kLanes];
-
-  for (std::int32_t k = lo; k < hi; k += kLanes) {
-    const int nv = std::min<std::int32_t>(kLanes, hi - k);
-    const __mmask8 valid = static_cast<__mmask8>(nv == kLanes ? 0xFF : (1u << nv) - 1u);
-    // Lanes past the end take the first lane's particle i: they read it and add +0.0 to it, a
-    // particle this range writes anyway (a particle of another range would be a data race).
-    const __m256i first = _mm256_set1_epi32(d.ci[k]);
-    const __m256i vi = _mm256_mask_loadu_epi32(first, valid, d.ci + k);
-    const __m256i vj = _mm256_mask_loadu_epi32(first, valid, d.cj + k);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(bi), vi);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(bj), vj);
-    __m512d xi, yi, ri, xj, yj, rj;
-    load_records(d.rec, bi, 0, xi, yi, ri);
-    load_records(d.rec, bj, 0, xj, yj, rj);
-
-    const __m512d dx = _mm512_sub_pd(xj, xi), dy = _mm512_sub_pd(yj, yi);
-    const __m512d rsum = _mm512_add_pd(ri, rj);
-    const __m512d d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
-    // touching = !(d2 > rsum^2 || d2 == 0)
-    const __mmask8 touch =
-        _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(d2, _mm512_mul_pd(rsum, rsum), _CMP_NGT_UQ), d2,
-                                zero, _CMP_NEQ_UQ) &
-        valid;
-
-    const __m512d fs_old = _mm512_maskz_loadu_pd(valid, d.fs + k);
-    const __m512d m_old = _mm512_maskz_loadu_pd(valid, d.moment + k);
-    const __m512d irb2 = _mm512_maskz_loadu_pd(valid, d.inv_rbar2 + k);
-    // Energy of the springs of contacts that opened: f0^2 / (2 ks), m0^2 / (2 ks rbar^2).
-    const __m512d open_slip = _mm512_mul_pd(_mm512_mul_pd(fs_old, fs_old), hik);
-    const __m512d open_roll = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(m_old, m_old), hik), irb2);
-
-    __m512d fx = zero, fy = zero, ti = zero, tj = zero;
-    __m512d fs_new = zero, m_new = zero, fn = zero;
-    __m512d slip = open_slip, roll = open_roll;
-    if (touch) {
-      __m512d vxi, vyi, wi, vxj, vyj, wj;
-      load_records(d.rec, bi, 4, vxi, vyi, wi);
-      load_records(d.rec, bj, 4, vxj, vyj, wj);
-      const __m512d dist = _mm512_sqrt_pd(d2);
-      const __m512d inv = _mm512_div_pd(one, dist);
-      const __m512d nx = _mm512_mul_pd(dx, inv), ny = _mm512_mul_pd(dy, inv);
-      const __m512d fnv = _mm512_mul_pd(kn, _mm512_sub_pd(rsum, dist));
-      const __m512d tx = _mm512_xor_pd(ny, sign), ty = nx;  // t = perp(n) = (-n_y, n_x)
-      const __m512d dvx = _mm512_sub_pd(vxj, vxi), dvy = _mm512_sub_pd(vyj, vyi);
-      // vt = dot(dv, t) - (wi ri + wj rj); du = vt dt
-      const __m512d vt =
-          _mm512_sub_pd(_mm512_add_pd(_mm512_mul_pd(dvx, tx), _mm512_mul_pd(dvy, ty)),
-                        _mm512_add_pd(_mm512_mul_pd(wi, ri), _mm512_mul_pd(wj, rj)));
-      const __m512d du = _mm512_mul_pd(vt, dt);
-      const __m512d fs_trial = _mm512_sub_pd(fs_old, _mm512_mul_pd(ks, du));
-      const __m512d fs_max = _mm512_mul_pd(mu, fnv);
-      // clamp_abs: std::min(std::max(x, -m), m)
-      const __m512d fs =
-          _mm512_min_pd(fs_max, _mm512_max_pd(_mm512_xor_pd(fs_max, sign), fs_trial));
-      const __mmask8 sliding = _mm512_cmp_pd_mask(fs, fs_trial, _CMP_NEQ_UQ);
-      const __m512d e_s = _mm512_sub_pd(
-          _mm512_mul_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(fs_old, fs)), du),
-          _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(fs, fs), _mm512_mul_pd(fs_old, fs_old)), hik));
-      __m512d m = zero, e_r = zero, m_store = m_old;
-      if constexpr (Rolling) {
-        const __m512d rb = _mm512_maskz_loadu_pd(valid, d.rbar + k);
-        const __m512d kr = _mm512_mul_pd(_mm512_mul_pd(ks, rb), rb);
-        const __m512d dtheta = _mm512_mul_pd(_mm512_sub_pd(wi, wj), dt);
-        const __m512d m_trial = _mm512_sub_pd(m_old, _mm512_mul_pd(kr, dtheta));
-        const __m512d m_max = _mm512_mul_pd(_mm512_mul_pd(mur, rb), fnv);
-        m = _mm512_min_pd(m_max, _mm512_max_pd(_mm512_xor_pd(m_max, sign), m_trial));
-        const __m512d e = _mm512_sub_pd(
-            _mm512_mul_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(m_old, m)), dtheta),
-            _mm512_mul_pd(
-                _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(m, m), _mm512_mul_pd(m_old, m_old)), hik),
-                irb2));
-        e_r = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(m, m_trial, _CMP_NEQ_UQ), e);
-        m_store = m;
-      }
-      // force on j = fn n + fs t; torques -ri fs + m on i, -rj fs - m on j
-      fx = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(fnv, nx), _mm512_mul_pd(fs, tx)));
-      fy = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(fnv, ny), _mm512_mul_pd(fs, ty)));
-      ti = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(_mm512_xor_pd(ri, sign), fs), m));
-      tj = _mm512_maskz_mov_pd(touch, _mm512_sub_pd(_mm512_mul_pd(_mm512_xor_pd(rj, sign), fs), m));
-      fs_new = _mm512_maskz_mov_pd(touch, fs);
-      m_new = _mm512_maskz_mov_pd(touch, m_store);
-      fn = _mm512_maskz_mov_pd(touch, fnv);
-      slip = _mm512_mask_mov_pd(open_slip, touch, _mm512_maskz_mov_pd(sliding, e_s));
-      roll = _mm512_mask_mov_pd(open_roll, touch, e_r);
-    }
-    _mm512_mask_storeu_pd(d.fs + k, valid, fs_new);
-    _mm512_mask_storeu_pd(d.moment + k, valid, m_new);
-    _mm512_mask_storeu_pd(d.fn + k, valid, fn);
-    e_slip = _mm512_mask_add_pd(e_slip, valid, e_slip, slip);
-    e_roll = _mm512_mask_add_pd(e_roll, valid, e_roll, roll);
-    if (!touch) continue;
-    // Scatter in contact order, as the scalar loop does: lane l adds (-F, -F, T_i) to particle
-    // i's accumulator and (F, F, T_j) to particle j's, each with one 4-wide add (a - b and
-    // a + (-b) round alike). Lanes not touching or past the end add +0.0, which leaves every sum
-    // unchanged: the accumulators start at +0.0 and can never become -0.0.
-    const __m512d nfx = _mm512_xor_pd(fx, sign), nfy = _mm512_xor_pd(fy, sign);
-    // Rows (A_l, B_l, C_l, 0) for two lanes per register: lanes 0 and 2 from the even-lane
-    // unpacks, lanes 4 and 6 from the same with the upper index set, 1/3/5/7 from the odd ones.
-    const __m512i lo_idx = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
-    const __m512i hi_idx = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
-    const __m512d abi_e = _mm512_unpacklo_pd(nfx, nfy), abi_o = _mm512_unpackhi_pd(nfx, nfy);
-    const __m512d abj_e = _mm512_unpacklo_pd(fx, fy), abj_o = _mm512_unpackhi_pd(fx, fy);
-    const __m512d ci_e = _mm512_unpacklo_pd(ti, zero), ci_o = _mm512_unpackhi_pd(ti, zero);
-    const __m512d cj_e = _mm512_unpacklo_pd(tj, zero), cj_o = _mm512_unpackhi_pd(tj, zero);
-    __m512d rows_i[4], rows_j[4];  // rows_x[q] holds lanes (0,2), (1,3), (4,6), (5,7)
-    rows_i[0] = _mm512_permutex2var_pd(abi_e, lo_idx, ci_e);
-    rows_i[1] = _mm512_permutex2var_pd(abi_o, lo_idx, ci_o);
-    rows_i[2] = _mm512_permutex2var_pd(abi_e, hi_idx, ci_e);
-    rows_i[3] = _mm512_permutex2var_pd(abi_o, hi_idx, ci_o);
-    rows_j[0] = _mm512_permutex2var_pd(abj_e, lo_idx, cj_e);
-    rows_j[1] = _mm512_permutex2var_pd(abj_o, lo_idx, cj_o);
-    rows_j[2] = _mm512_permutex2var_pd(abj_e, hi_idx, cj_e);
-    rows_j[3] = _mm512_permutex2var_pd(abj_o, hi_idx, cj_o);
-    double* __restrict acc = d.acc;
-    for (int l = 0; l < kLanes; ++l) {
-      // lane l sits in register (l >> 2) * 2 + (l & 1), half (l >> 1) & 1
-      const int q = ((l >> 2) << 1) | (l & 1);
-      const bool upper = ((l >> 1) & 1) != 0;
-      const __m256d vi_row =
-          upper ? _mm512_extractf64x4_pd(rows_i[q], 1) : _mm512_castpd512_pd256(rows_i[q]);
-      const __m256d vj_row =
-          upper ? _mm512_extractf64x4_pd(rows_j[q], 1) : _mm512_castpd512_pd256(rows_j[q]);
-      double* pi = acc + 4 * static_cast<std::size_t>(bi[l]);
-      _mm256_store_pd(pi, _mm256_add_pd(_mm256_load_pd(pi), vi_row));
-      double* pj = acc + 4 * static_cast<std::size_t>(bj[l]);
-      _mm256_store_pd(pj, _mm256_add_pd(_mm256_load_pd(pj), vj_row));
-    }
+  Consts c;
+  c.zero = _mm512_setzero_pd();
+  c.one = _mm512_set1_pd(1.0);
+  c.sign = _mm512_set1_pd(-0.0);
+  c.minus_half = _mm512_set1_pd(-0.5);
+  c.kn = _mm512_set1_pd(d.c.kn);
+  c.ks = _mm512_set1_pd(d.c.ks);
+  c.mu = _mm512_set1_pd(d.c.mu);
+  c.mur = _mm512_set1_pd(d.c.mur);
+  c.hik = _mm512_set1_pd(d.c.half_inv_ks);
+  c.dt = _mm512_set1_pd(d.dt);
+  c.inv_f = _mm512_set1_pd(d.fixed.inv_force);
+  c.inv_t = _mm512_set1_pd(d.fixed.inv_torque);
+  c.izero = _mm512_setzero_si512();
+  c.split = _mm256_set1_epi32(d.j_split);
+  c.shift = _mm256_set1_epi32(d.j_shift);
+  __m512d e_slip = c.zero, e_roll = c.zero;
+  Group g[2];
+  std::int32_t k = lo;
+  // Two groups at a time: their chains of dependent operations (loads, square root, division,
+  // the law, the scatter) overlap. Groups are scattered in order (group 0, then 1).
+  for (; k + kLanes < hi; k += 2 * kLanes) {
+    stage_geometry(d, c, k, hi, g[0]);
+    stage_geometry(d, c, k + kLanes, hi, g[1]);
+    stage_law<Rolling>(d, c, k, g[0]);
+    stage_law<Rolling>(d, c, k + kLanes, g[1]);
+    stage_store(d, k, g[0], e_slip, e_roll);
+    stage_store(d, k + kLanes, g[1], e_slip, e_roll);
+    stage_scatter(d, c, g[0]);
+    stage_scatter(d, c, g[1]);
+  }
+  for (; k < hi; k += kLanes) {
+    stage_geometry(d, c, k, hi, g[0]);
+    stage_law<Rolling>(d, c, k, g[0]);
+    stage_store(d, k, g[0], e_slip, e_roll);
+    stage_scatter(d, c, g[0]);
   }
   alignas(64) std::array<double, kLanes> ps{}, pr{};
   _mm512_store_pd(ps.data(), e_slip);

@@ -6,11 +6,11 @@
 //      last build; the ball-wall list (wider skin) if a particle and a wall together moved by
 //      more than its skin;
 //   2. band by band (see below): the band's ball-ball contacts are evaluated and their forces
-//      added to both particles' accumulators (one set for the even bands, one for the odd); as
-//      soon as no contact left to evaluate touches a band's particles (its own contacts and the
-//      band below's are done), that band is finished: its ball-wall contacts add into the
-//      even set, then per particle the two sets are added (and cleared), gravity, local damping
-//      and the centred (leapfrog) update of PFC, all while the band is in the cache;
+//      added to both particles' accumulators; as soon as no contact left to evaluate touches a
+//      band's particles (its own contacts and the band below's are done), that band is
+//      finished: its ball-wall contacts add into the accumulators, then per particle gravity,
+//      local damping and the centred (leapfrog) update of PFC, all while the band is in the
+//      cache;
 //   3. the wall resultants are summed and the controllers (servo) set the wall velocities from
 //      them;
 //   4. walls translate.
@@ -20,6 +20,13 @@
 // bands between the threads follows their measured speed (which never changes a result). run()
 // keeps one parallel region over the steps between two neighbour rebuilds: the serial parts of a
 // step (sums, wall resultants, controllers) run on the master between two spinning barriers.
+// The accumulators are fixed-point integers (pair_kernel.hpp, FixedPoint): each contact's force
+// and torque on a particle is rounded once, and the sums are exact. A particle's net force
+// therefore depends on its contacts only, not on the order in which they are added: not on the
+// thread count, the bands, the particle order or the Verlet skin (which decides how many open
+// candidates the list holds besides the touching pairs). The wall resultants are exact sums of
+// the same integers. So the trajectory is the same, bit for bit, for any skin and thread count;
+// only the energy sums (diagnostics) are grouped by band.
 // With dashpots (or `fused_step` off) step 2 is done as three passes over all particles instead
 // (contacts, walls, integration): the same trajectory bit for bit, the energy sums grouped
 // differently (provided the controllers read only the walls: there they run before the particles
@@ -33,6 +40,7 @@
 #include "aligned.hpp"
 #include "contact_list.hpp"
 #include "contact_params.hpp"
+#include "integrator.hpp"
 #include "pair_kernel.hpp"
 #include "particles.hpp"
 #include "wall.hpp"
@@ -90,13 +98,21 @@ class Simulation {
   void clear_controllers() { controllers_.clear(); }
 
   // --- state -----------------------------------------------------------------------------------
-  /// Mutable access marks the particle records (see rec_) stale: they are rebuilt before the
-  /// next force evaluation.
+  /// The particles. The engine steps its own records (see rec_); these arrays are brought up to
+  /// date from them at the end of step() and run() and whenever they are asked for (a controller
+  /// inside run() sees the current state too). Mutable access marks the records stale: they are
+  /// rebuilt from these arrays before the next force evaluation. A change made later through a
+  /// reference kept from an earlier call is not seen: call particles() again, or
+  /// particles_changed(). Not to be called from several threads at once.
   Particles& particles() {
+    sync_view();
     records_stale_ = true;
     return p_;
   }
-  const Particles& particles() const { return p_; }
+  const Particles& particles() const {
+    sync_view();
+    return p_;
+  }
   std::vector<Wall>& walls() { return walls_; }
   const std::vector<Wall>& walls() const { return walls_; }
   const PairContacts& pair_contacts() const { return pairs_; }
@@ -111,7 +127,9 @@ class Simulation {
   std::size_t band_size() const { return band_; }
   /// Wall-clock seconds spent per phase since construction (when enabled): rebuild, pairs,
   /// walls (and controllers), integration, and the fused pass (pairs, walls and integration of
-  /// the fused step, which leaves the second and fourth at zero).
+  /// the fused step, which leaves the second at zero; its fourth is then the serial part of a
+  /// step on the master thread: the sums of the bands, wall resultants, controllers, the next
+  /// pass's preparation, while the other threads wait).
   void enable_timers(bool on) { timers_on_ = on; }
   const std::array<double, 5>& timers() const { return timers_; }
   /// Per thread, the seconds it worked in the fused pass (when timers are enabled): the rest of
@@ -124,6 +142,11 @@ class Simulation {
   /// Replaces the contact parameters (takes effect at the next step; history is kept).
   void set_contact_model(const ContactModel& m);
   void set_local_damping(double alpha) { params_.local_damping = alpha; }
+  /// Sets the Verlet skin (a fraction of the smallest radius) from the next step on (the lists
+  /// are rebuilt then). The skin changes only the speed, never a result: a stage in which the
+  /// particles move fast (radius expansion) runs faster with a wide skin (0.5-1), a slow shear
+  /// with a narrower one.
+  void set_skin_fraction(double f);
 
   EnergyBudget energy() const;
   double kinetic_energy() const;
@@ -132,6 +155,14 @@ class Simulation {
   double unbalanced_force_ratio() const;
   /// 64-bit FNV-1a hash of positions, velocities, rotations and contact history.
   std::uint64_t state_hash() const;
+  /// 64-bit FNV-1a hash of the physical state alone: per particle by id (position, velocity,
+  /// rotation, radius), the walls, the clock, and the history of the touching contacts keyed by
+  /// the particles' ids (ball-ball: shear force, rolling moment with the lower id as i, normal
+  /// force; ball-wall: the same by id and wall). Independent of the particle order and of the
+  /// lists' candidates and their order, so comparable between runs with other Verlet skins.
+  std::uint64_t canonical_state_hash() const;
+  /// The fixed-point quanta of the force sums (from the stiffnesses and the largest radius).
+  const FixedPoint& fixed_point() const { return fixed_; }
   /// Particle index by id (ids are stable, indices change when the engine reorders).
   std::vector<std::int32_t> index_by_id() const;
 
@@ -168,13 +199,21 @@ class Simulation {
 
  private:
   void update_masses();
+  void update_fixed_point();
   bool needs_rebuild() const;
+  /// How far an open pair's gap at the rebuild may be and the pair touch now [m].
+  double pair_reach() const;
+  double reach_ = 0.0;  ///< pair_reach() for this pass
   bool needs_wall_rebuild() const;
   void rebuild_wall_list();
   void compute_pair_forces();
   /// The contact list's and the particles' arrays for the contact loop (no accumulators).
   PairKernelData kernel_data();
-  void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy);
+  /// Band `band`'s contacts into fsum_; particles j >= j_split are written at j + j_shift.
+  void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy,
+                 std::int32_t j_split = INT32_MAX, std::int32_t j_shift = 0);
+  /// Clears the accumulators of particles (or spill rows) [lo, hi).
+  void clear_acc(std::size_t lo, std::size_t hi);
   void compute_wall_forces();
   void integrate();
   /// Sums of one band or block: dissipation, gravity work, largest squared displacement.
@@ -194,24 +233,35 @@ class Simulation {
   /// Step 1 (the neighbour lists) and steps 3-4 with the clock (controllers if asked, walls).
   void begin_step();
   void end_step(bool controllers);
-  void finish_band(std::size_t band, BandSums& s);
+  /// One step (step() without bringing p_ up to date).
+  void step_once();
+  /// A wall's share of the contact forces of some particles: fixed point, exact sums.
+  struct WallSum {
+    std::int64_t fx = 0, fy = 0;  ///< force of the wall on the particles [q_force]
+    std::int64_t touching = 0, pad = 0;
+  };
+  void finish_band(std::size_t band, BandSums& s, WallSum* walls);
   /// Sets cuts_ for this pass: thread t sweeps bands [cuts_[t], cuts_[t + 1]).
   void split_bands(std::int64_t nbands, int threads);
   /// Moves the cuts towards equal times from the runs' measured work (run_work_).
   void balance_bands(int threads);
-  /// Wall contacts [k_lo, k_hi): forces into the even accumulators and wall_f_; adds the
-  /// dissipation to s.
-  void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s);
-  /// The wall resultants from wall_f_: summed per block of kBlock particles in contact order,
-  /// the blocks added in order.
-  void sum_wall_resultants();
+  /// Wall contacts [k_lo, k_hi): forces into the accumulators and, per wall, into `walls` (the
+  /// caller's slot); adds the dissipation to s.
+  void wall_contacts(std::size_t k_lo, std::size_t k_hi, BandSums& s, WallSum* walls);
+  /// The slots' sums of wall_part_ [0, slots) into the walls' resultants (exact: any split of
+  /// the contacts between the slots gives the same).
+  void sum_wall_resultants(std::size_t slots);
+  /// Slot s of wall_part_ (one per thread or block; cleared).
+  WallSum* wall_slot(std::size_t s);
+  void reserve_wall_slots(std::size_t slots);
   /// Gravity, damping and the update of particles [lo, hi) (hi - lo <= kBlock), their forces
-  /// taken from (and cleared in) the accumulators, their records rewritten; adds to s.
+  /// taken from the accumulators (left as they are: cleared before the next pass adds), their
+  /// records rewritten; adds to s.
   void integrate_range(std::int64_t lo, std::int64_t hi, BandSums& s);
 
   EngineParams params_;
   ContactConstants bb_, bw_;
-  Particles p_;
+  mutable Particles p_;  ///< the particles' arrays (see particles(); theta is stepped in place)
   std::vector<Wall> walls_;
   PairContacts pairs_;
   WallContacts wcon_;
@@ -232,14 +282,9 @@ class Simulation {
                                        ///< last pair build [m]
   std::int64_t builds_since_reorder_ = 0;
   std::vector<std::array<double, 3>> block_scratch_;
-  struct WallPartial {
-    Vec2 force{};
-    int contacts = 0;
-    double stiffness = 0.0;
-  };
-  /// Force of each wall contact on its particle this step, and whether it touched.
-  std::vector<Vec2> wall_f_;
-  std::vector<unsigned char> wall_touch_;
+  /// Per slot (thread or block), per wall: the sums of its contacts' forces on the particles.
+  std::vector<WallSum> wall_part_;
+  std::size_t wall_stride_ = 0;  ///< WallSums per slot, whole cache lines apart
   std::vector<BandSums> band_sums_;
   /// Per thread (one cache line each): the last fused pass in which it has evaluated its top band.
   std::vector<std::int64_t> run_done_;
@@ -252,16 +297,31 @@ class Simulation {
   std::vector<double> band_cost_;   ///< per thread: smoothed seconds per band
   bool dashpots_ = false;           ///< viscous dashpots active this step
   std::vector<double> dash_fx_, dash_fy_, dash_t_;  ///< dashpot force and torque per particle
-  /// Contact force and torque sums of the even and of the odd bands, (F_x, F_y, T, 0) per
-  /// particle (see compute_pair_forces).
-  AlignedDoubles acc_even_, acc_odd_;
-  /// The contact loop's copy of the particle state, one cache line per particle:
-  /// (x, y, r, 0, v_x, v_y, omega, 0). Written by the integration after each update, and whole
-  /// (pack_records) after a reordering or any mutable access to the particles.
+  /// Contact force and torque sums in fixed point (fixed_), (F_x, F_y, T, 0) per particle: rows
+  /// [0, n) the particles, then one spill row block of band_ rows per run boundary of the fused
+  /// pass (the top band of run t writes its contacts' particles of the next run there, added
+  /// by the next run when it finishes its bottom band). After a pass they hold each particle's
+  /// total contact force and torque; each band is cleared before the next pass adds to it.
+  AlignedInt64 fsum_;
+  FixedPoint fixed_;
+  /// The particle state the engine steps, one cache line per particle:
+  /// (x, y, r, 1/m, v_x, v_y, omega, 1/I) (integrator.hpp). Read by the contact loops, updated
+  /// in place by the integration; packed from p_ after a reordering or a mutable access to the
+  /// particles, unpacked into p_ by sync_view.
   AlignedDoubles rec_;
   bool records_stale_ = true;
   void pack_records();
-  std::vector<double> odd_dash_fx_, odd_dash_fy_, odd_dash_t_;
+  /// p_'s positions, velocities and net forces from the records and accumulators, if a pass has
+  /// changed them since (view_stale_).
+  void sync_view() const;
+  mutable bool view_stale_ = false;
+  bool forces_valid_ = false;  ///< fsum_ holds the last pass's forces (else p_.fx etc. are kept)
+  IntegrateData integrate_data();
+  /// Centres and radii as the searches read them: the records (packed first if stale).
+  DiskView record_view();
+  PairCandidates cand_;                          ///< the last search's candidates (memory kept)
+  SearchScratch search_;                         ///< the grid search's memory
+  std::vector<std::int32_t> wall_cp_, wall_cw_;  ///< wall candidates (memory kept)
   std::vector<double> vx_old_, vy_old_, w_old_;  ///< velocities before the update (dashpots)
   bool timers_on_ = false;
   std::array<double, 5> timers_{};
