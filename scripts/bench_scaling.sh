@@ -8,22 +8,23 @@
 # efficiency is ideal / measured, and the speed-up is quoted against the fastest CPU's time.
 #
 # Usage: scripts/bench_scaling.sh [--rounds N] [--steps S] [--warmup W] [--dem PATH]
-#                                 [--csv FILE] [--no-append]
-# Rows (one per round) are appended to results/bench/scaling.csv unless --no-append.
+#                                 [--record FILE]
+# Each round is reported on stderr and the medians on stdout; --record FILE (or --csv FILE) also
+# appends the rounds' rows to FILE (the committed ones: --record results/bench/scaling.csv).
+# Nothing is written without it (--no-append, the old spelling of that, is accepted).
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-rounds=5 steps=4000 warmup=2000 dem="$here/build/dem" csv="$here/results/bench/scaling.csv"
-append=1
-usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+rounds=5 steps=4000 warmup=2000 dem="$here/build/dem" csv=""
+usage() { sed -n '2,15p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
 while (($#)); do
   case $1 in
     --rounds) rounds=$2; shift 2 ;;
     --steps) steps=$2; shift 2 ;;
     --warmup) warmup=$2; shift 2 ;;
     --dem) dem=$2; shift 2 ;;
-    --csv) csv=$2; shift 2 ;;
-    --no-append) append=0; shift ;;
+    --record | --csv) csv=$2; shift 2 ;;
+    --no-append) shift ;;
     -h | --help) usage; exit 0 ;;
     *) echo "bench_scaling.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -101,7 +102,7 @@ printf '%s\n' "${rows[@]}" | awk -F, -v n="$ncpu" -v names="${cpus[*]}" '
       else printf " speed-up against the fastest cpu %.2fx\n", x
     }
   }'
-if ((append)); then
+if [[ -n $csv ]]; then
   mkdir -p "$(dirname "$csv")"
   [[ -e $csv ]] || echo "$header" > "$csv"
   printf '%s\n' "${rows[@]}" >> "$csv"

@@ -62,7 +62,8 @@ int run_bench(const BenchOptions& opt) {
   // Prepared once through the case stages, then kept in the stage cache.
   std::unique_ptr<Simulation> packed = consolidated_specimen(bc, cache_dir, true);
 
-  omp_set_num_threads(opt.threads);
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();  // 0: all cores
+  omp_set_num_threads(threads);
   EngineParams engine = bc.engine;
   if (opt.skin_fraction >= 0.0) engine.skin_fraction = opt.skin_fraction;
   engine.fused_step = !opt.phased;
@@ -97,11 +98,10 @@ int run_bench(const BenchOptions& opt) {
   const std::string header =
       "date,commit,host,threads,particles,steps,contacts_per_particle,candidates_per_particle,"
       "neighbor_builds,dt_s,seconds,ns_per_particle_step";
-  const std::string row =
-      fmt::format("{},{},{},{},{},{},{:.3f},{:.3f},{},{:.4g},{:.4f},{:.2f}", date, kGitCommit, host,
-                  opt.threads, n, opt.steps, cpp,
-                  static_cast<double>(sim.pair_contacts().size()) / static_cast<double>(n),
-                  sim.neighbor_builds() - builds0, sim.time_step(), sec, ns);
+  const std::string row = fmt::format(
+      "{},{},{},{},{},{},{:.3f},{:.3f},{},{:.4g},{:.4f},{:.2f}", date, kGitCommit, host, threads, n,
+      opt.steps, cpp, static_cast<double>(sim.pair_contacts().size()) / static_cast<double>(n),
+      sim.neighbor_builds() - builds0, sim.time_step(), sec, ns);
   fmt::print("{}\n{}\n", header, row);
   {
     const Particles& q = sim.particles();

@@ -70,6 +70,10 @@ void parse_sample(JsonNode& s, CaseConfig& c) {
 CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const std::string& path) {
   JsonNode root(doc, file, path);
   if (!root.is_object()) root.fail("a case must be a JSON object");
+  if (path.empty() && (root.has("matrix") || root.has("base") || root.has("samples")))
+    root.fail(
+        "this is a study file (it has \"matrix\", \"base\" or \"samples\"), not a case: run it "
+        "with `dem study run`, see docs/study-format.md");
   CaseConfig c;
   c.name = std::filesystem::path(file).stem().string();
   c.name = root.string_or("name", c.name);

@@ -2,7 +2,9 @@
 // exceptions to exit codes (2: bad input, 1: runtime failure, 3: unphysical state of a case,
 // 4: the case is already being run by another process).
 #include <omp.h>
+#include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 
@@ -12,15 +14,54 @@
 
 #include "bench.hpp"
 #include "case_config.hpp"
+#include "case_lock.hpp"
 #include "direct_shear.hpp"
 #include "input_bounds.hpp"
 #include "json_input.hpp"
+#include "provenance.hpp"
 #include "scene.hpp"
 #include "scene_runner.hpp"
 #include "study_runner.hpp"
 #include "version.hpp"
 
 namespace {
+
+/// Checks of option values with a message a person reads ("--jobs: an integer >= 0 (0: all
+/// cores), not \"abc\""); CLI11's own range checks print the range of a double.
+CLI::Validator integer_at_least(long long min, const std::string& note = "") {
+  return CLI::Validator(
+      [min, note](std::string& v) -> std::string {
+        std::size_t used = 0;
+        long long x = 0;
+        try {
+          x = std::stoll(v, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != v.size() || x < min)
+          return fmt::format("an integer >= {}{}, not \"{}\"", min, note, v);
+        return "";
+      },
+      fmt::format("INT>={}", min));
+}
+CLI::Validator number_above(double min, bool or_equal, const std::string& unit) {
+  return CLI::Validator(
+      [=](std::string& v) -> std::string {
+        std::size_t used = 0;
+        double x = 0;
+        try {
+          x = std::stod(v, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != v.size() || !std::isfinite(x) || x < min ||
+            (!or_equal && x == min))
+          return fmt::format("a number {} {:g}{}, not \"{}\"", or_equal ? ">=" : ">", min, unit, v);
+        return "";
+      },
+      fmt::format("NUMBER{}{:g}", or_equal ? ">=" : ">", min));
+}
+const char* kAllCores = " (0: all cores)";
 
 std::string join_args(int argc, char** argv) {
   std::string s;
@@ -43,6 +84,7 @@ struct SimulateOptions {
 
 int run_simulate(const SimulateOptions& o, const std::string& cmdline) {
   const gs::Scene scene = gs::load_scene(o.scene);  // validates before anything is written
+  gs::ensure_writable_dir(o.out, "the output folder", "--out folder");
   if (o.threads > 0) omp_set_num_threads(o.threads);
   gs::SceneRunOptions ro;
   ro.out_dir = o.out;
@@ -64,6 +106,18 @@ struct RunOptions {
 
 int run_case(const RunOptions& o, const std::string& cmdline) {
   const gs::CaseConfig c = gs::load_case(o.case_file);  // validates before anything is written
+  gs::ensure_writable_dir(o.out, "the output folder", "--out folder");
+  // One run per folder: a second one (another terminal, a script run twice) would write the
+  // same files.
+  gs::CaseLock lock(o.out);
+  std::string holder;
+  if (!lock.acquire(holder)) {
+    std::cerr << fmt::format(
+        "error: {} is being run into {} by {} (lock {}); not starting it twice: wait for it, or "
+        "choose another --out folder\n",
+        c.name, o.out, gs::CaseLock::describe(holder), lock.path().string());
+    return 4;
+  }
   if (o.threads > 0) omp_set_num_threads(o.threads);
   gs::CaseRunOptions ro;
   ro.out_dir = o.out;
@@ -79,6 +133,8 @@ int run_case(const RunOptions& o, const std::string& cmdline) {
     std::cerr << "error: unphysical state: " << e.what() << "\n";
     return 3;
   } catch (const gs::Interrupted& e) {
+    // On a terminal the progress line is still open (and ^C was echoed on it): a line of its own.
+    if (isatty(2)) std::cerr << "\n";
     std::cerr << "case " << c.name << ": " << e.what() << "\n";
     return 130;
   }
@@ -101,12 +157,12 @@ int main(int argc, char** argv) {
     c->add_option("--max-particles", max_particles,
                   fmt::format("Refuse inputs that imply more disks (default {:.0f})",
                               gs::input_limits().max_particles))
-        ->check(CLI::PositiveNumber);
+        ->check(number_above(0, false, ""));
     c->add_option(
          "--max-steps", max_steps,
          fmt::format("Refuse inputs that imply more time steps in one stage (default {:.0e})",
                      gs::input_limits().max_steps))
-        ->check(CLI::PositiveNumber);
+        ->check(number_above(0, false, ""));
   };
 
   SimulateOptions sim;
@@ -114,8 +170,8 @@ int main(int argc, char** argv) {
       app.add_subcommand("simulate", "Run a generic DEM scene (JSON) and write CSV/HDF5 output");
   s->add_option("scene", sim.scene, "Scene file (JSON), see docs/scene-format.md")->required();
   s->add_option("--out", sim.out, "Output folder (created)")->required();
-  s->add_option("--threads", sim.threads, "OpenMP threads (default: all cores)")
-      ->check(CLI::PositiveNumber);
+  s->add_option("--threads", sim.threads, "OpenMP threads (default 0: all cores)")
+      ->check(integer_at_least(0, kAllCores));
   s->add_flag("--quiet", sim.quiet, "No progress output");
   add_limits(s);
 
@@ -124,14 +180,14 @@ int main(int argc, char** argv) {
       app.add_subcommand("run", "Run one direct shear case (JSON) from an empty box to the end");
   r->add_option("case", run.case_file, "Case file (JSON), see docs/case-format.md")->required();
   r->add_option("--out", run.out, "Output folder (created)")->required();
-  r->add_option("--threads", run.threads, "OpenMP threads (default: all cores)")
-      ->check(CLI::PositiveNumber);
+  r->add_option("--threads", run.threads, "OpenMP threads (default 0: all cores)")
+      ->check(integer_at_least(0, kAllCores));
   r->add_flag("--quiet", run.quiet, "No progress output");
   r->add_option(
        "--checkpoint-interval", run.checkpoint_interval,
-       "Wall-clock seconds between checkpoints, 0: at stage ends only (running again in the same "
-       "folder resumes)")
-      ->check(CLI::NonNegativeNumber);
+       "Wall-clock seconds between checkpoints (default 300; checkpoints are also written at "
+       "every stage's end; running again in the same folder resumes)")
+      ->check(number_above(0, false, " s"));
   r->add_option("--specimen-cache", run.specimen_cache,
                 "Folder where prepared specimens are kept and reused");
   add_limits(r);
@@ -143,29 +199,38 @@ int main(int argc, char** argv) {
   const auto study_common = [&](CLI::App* c) {
     c->add_option("study", study.study_file, "Study file (JSON), see docs/study-format.md")
         ->required();
-    c->add_option("--results", study.results, "Results folder (default: results/<study name>)");
+    c->add_option("--results", study.results,
+                  "Results folder (default: runs/<study name> in the current folder)");
     add_limits(c);  // the study's keys max_particles / max_steps, overridden
   };
   auto* st_run = st->add_subcommand(
       "run", "Run every unfinished case (resuming from checkpoints), then collect");
   study_common(st_run);
-  st_run->add_option("--jobs", study.jobs, "Cases at a time (default: the study's, else the cores)")
-      ->check(CLI::PositiveNumber);
-  st_run->add_option("--threads", study.threads, "Threads per case (default: cores / jobs)")
-      ->check(CLI::PositiveNumber);
+  st_run
+      ->add_option("--jobs", study.jobs,
+                   "Cases at a time (default: the study's `jobs`; 0: as many as cores)")
+      ->check(integer_at_least(0, " (0: as many as cores)"));
+  st_run
+      ->add_option("--threads", study.threads,
+                   "Threads per case (default: the study's `threads`; 0: cores / jobs)")
+      ->check(integer_at_least(0, " (0: cores / jobs)"));
   st_run->add_flag("--quiet", study.quiet, "No live view");
   auto* st_case =
       st->add_subcommand("run-case", "Run (or resume) one case of the study in this process");
   study_common(st_case);
   st_case->add_option("--case", study.case_id, "Case id (see `dem study status`)")->required();
-  st_case->add_option("--threads", study.threads, "Threads (default: all cores)")
-      ->check(CLI::PositiveNumber);
+  st_case
+      ->add_option("--threads", study.threads,
+                   "Threads (default: the study's `threads`; 0: all cores)")
+      ->check(integer_at_least(0, kAllCores));
   st_case->add_flag("--quiet", study.quiet, "No progress output");
   auto* st_status =
       st->add_subcommand("status", "Table of cases: done, running, failed, pending; progress; ETA");
   study_common(st_status);
-  st_status->add_option("--jobs", study.jobs, "Jobs assumed for the ETA")
-      ->check(CLI::PositiveNumber);
+  st_status
+      ->add_option("--jobs", study.jobs,
+                   "Jobs assumed for the ETA (default: the study's `jobs`; 0: as many as cores)")
+      ->check(integer_at_least(0, " (0: as many as cores)"));
   auto* st_collect =
       st->add_subcommand("collect", "Write summary.csv, pivot tables and the time series");
   study_common(st_collect);
@@ -176,23 +241,24 @@ int main(int argc, char** argv) {
   st_submit->add_flag("--slurm", slurm, "Slurm sbatch job array (the only scheduler supported)")
       ->required();
   st_submit
-      ->add_option("--threads", study.threads, "CPUs per array task (default: the study's, else 2)")
-      ->check(CLI::PositiveNumber);
+      ->add_option("--threads", study.threads,
+                   "CPUs per array task (default: the study's `threads`; 0: 2)")
+      ->check(integer_at_least(0, " (0: 2 per task)"));
   st_submit->add_option("--partition", study.slurm_partition, "Slurm partition");
   st_submit->add_option("--time", study.slurm_time, "Slurm time limit per case (default 24:00:00)");
 
   gs::BenchOptions bench;
   auto* b =
       app.add_subcommand("bench", "Benchmark the engine on the standard dense shear workload");
-  b->add_option("--threads", bench.threads, "OpenMP threads (default 1)")
-      ->check(CLI::PositiveNumber);
-  b->add_option("--steps", bench.steps, "Timed steps")->check(CLI::PositiveNumber);
-  b->add_option("--warmup", bench.warmup, "Untimed warm-up steps")->check(CLI::NonNegativeNumber);
+  b->add_option("--threads", bench.threads, "OpenMP threads (default 1; 0: all cores)")
+      ->check(integer_at_least(0, kAllCores));
+  b->add_option("--steps", bench.steps, "Timed steps")->check(integer_at_least(1));
+  b->add_option("--warmup", bench.warmup, "Untimed warm-up steps")->check(integer_at_least(0));
   b->add_option("--cache", bench.cache_dir, "Folder for the prepared packing");
   b->add_option(
        "--skin-fraction", bench.skin_fraction,
        "Verlet skin as a fraction of the smallest radius (default: the engine's, as in a case)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(number_above(0, true, ""));
   b->add_option("--record", bench.record_path,
                 "Append the result row to this CSV file (its header first if it is new); without "
                 "it the row is only printed (e.g. --record results/bench/bench.csv)");

@@ -29,13 +29,16 @@ void Progress::update(const std::string& stage, double fraction, std::int64_t st
     stage_ = stage;
     stage_start_ = now;
     stage_steps0_ = steps;
+    stage_fraction0_ = fraction;  // a resumed stage starts part-way
   }
   const double since = std::chrono::duration<double>(now - last_print_).count();
   if (since < (tty_ ? 0.5 : log_interval_)) return;
   last_print_ = now;
   const double el = std::chrono::duration<double>(now - stage_start_).count();
   const double rate = el > 0 ? static_cast<double>(steps - stage_steps0_) / el : 0.0;
-  const double eta = fraction > 1e-6 ? el * (1.0 - fraction) / fraction : NAN;
+  // The rate of this session: a resumed stage's earlier part took another session's time.
+  const double gained = fraction - stage_fraction0_;
+  const double eta = gained > 1e-6 ? el * (1.0 - fraction) / gained : NAN;
   const std::string line = fmt::format("[{}] {:5.1f}%  {}  {:.0f} steps/s  ETA {}", stage,
                                        100.0 * fraction, detail, rate, format_duration(eta));
   if (tty_) {

@@ -25,6 +25,7 @@ class Progress {
   Clock::time_point start_, last_print_, stage_start_;
   std::string stage_;
   std::int64_t stage_steps0_ = 0;
+  double stage_fraction0_ = 0;  ///< the stage's fraction when this session first saw it
   bool line_open_ = false;
 };
 

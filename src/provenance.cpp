@@ -1,17 +1,22 @@
 #include "provenance.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
+#include <fmt/format.h>
 #include <omp.h>
 
+#include "json_input.hpp"
 #include "version.hpp"
 
 namespace gs {
@@ -40,6 +45,26 @@ void write_file_atomic(const std::string& path, const std::string& text) {
     if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
   }
   std::filesystem::rename(tmp, path);
+}
+
+void ensure_writable_dir(const std::filesystem::path& dir, const std::string& what,
+                         const std::string& option) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec)
+    throw InputError(fmt::format("{} {} cannot be created ({}); choose another {}", what,
+                                 dir.string(), ec.message(), option));
+  if (!std::filesystem::is_directory(dir))
+    throw InputError(fmt::format("{} {} is a file, not a folder; choose another {}", what,
+                                 dir.string(), option));
+  // A probe file: permissions, a read-only file system and a full disk's missing inodes alike.
+  const std::filesystem::path probe = dir / (".write-test." + std::to_string(::getpid()) + ".tmp");
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+  if (fd < 0)
+    throw InputError(fmt::format("{} {} is not writable ({}); choose another {}", what,
+                                 dir.string(), std::strerror(errno), option));
+  ::close(fd);
+  std::filesystem::remove(probe, ec);
 }
 
 int resolve_threads(int requested) {

@@ -97,6 +97,10 @@ std::string dimension_value_text(const nlohmann::json& v) {
 Study parse_study(const nlohmann::json& doc, const std::string& file) {
   JsonNode root(doc, file);
   if (!root.is_object()) root.fail("a study must be a JSON object");
+  if (!root.has("matrix") && (root.has("sample") || root.has("scene") || root.has("particles")))
+    root.fail(
+        "this is a case (or scene) file, not a study (it has no \"matrix\"): run a case with `dem "
+        "run`, see docs/case-format.md");
   Study s;
   s.file = std::filesystem::absolute(file).lexically_normal().string();
   s.name = root.string("name");
@@ -214,6 +218,20 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   }
   root.finish();
   check_study_size(s.dimensions, s.replicates, file);  // before the matrix is expanded
+
+  // The base case as written, before the matrix replaces some of its values: a value that every
+  // case overrides is still a mistake in the file (with the first sample; a mistake in a sample
+  // is reported by the cases, at its own JSON path).
+  {
+    nlohmann::json b = base;
+    b["sample"] = sample_docs.begin().value();
+    if (!b["sample"].contains("name")) b["sample"]["name"] = sample_docs.begin().key();
+    try {
+      (void)parse_case(b, file, "/base");
+    } catch (const InputError& e) {
+      if (std::string(e.what()).find(": /base/sample") == std::string::npos) throw;
+    }
+  }
 
   // Expansion: the cartesian product, first dimension slowest.
   std::vector<std::size_t> idx(s.dimensions.size(), 0);

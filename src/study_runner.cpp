@@ -25,6 +25,7 @@
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
+#include "case_lock.hpp"
 #include "direct_shear.hpp"
 #include "json_input.hpp"
 #include "progress.hpp"
@@ -47,8 +48,11 @@ std::string hostname() {
   return h;
 }
 
+/// --results, else runs/<study name> in the current folder: outside the tracked results/ of the
+/// repository (runs/ is git-ignored), the same rule for run, run-case, status, collect and submit
+/// (and the folder scripts/reproduce.sh uses).
 fs::path results_dir(const StudyOptions& o, const Study& s) {
-  return o.results.empty() ? fs::path("results") / s.name : fs::path(o.results);
+  return o.results.empty() ? fs::path("runs") / s.name : fs::path(o.results);
 }
 
 nlohmann::json read_json_or_null(const fs::path& p) {
@@ -63,6 +67,11 @@ nlohmann::json read_json_or_null(const fs::path& p) {
 
 /// Checks that `dir` holds this study (or nothing) before anything is written; then records it.
 void claim_results_dir(const Study& s, const fs::path& dir, bool write) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw InputError(
+        fmt::format("{}: --results {} is a file, not a folder; choose another --results folder",
+                    s.file, dir.string()));
   const nlohmann::json held = read_json_or_null(dir / "study.json");
   if (!held.is_null()) {
     if (held.value("name", "") != s.name)
@@ -84,7 +93,7 @@ void claim_results_dir(const Study& s, const fs::path& dir, bool write) {
           s.file, c.id, dir.string(), (dir / c.id).string()));
   }
   if (!write) return;
-  fs::create_directories(dir);
+  ensure_writable_dir(dir, fmt::format("{}: the results folder", s.file), "--results");
   nlohmann::json j = {{"name", s.name},
                       {"file", s.file},
                       {"replicates", s.replicates},
@@ -101,60 +110,13 @@ void claim_results_dir(const Study& s, const fs::path& dir, bool write) {
   if (held != j) write_file_atomic((dir / "study.json").string(), j.dump(2) + "\n");
 }
 
-/// An advisory lock on <case>/lock (flock: the kernel drops it when the holder dies).
-class CaseLock {
- public:
-  explicit CaseLock(const fs::path& case_dir) : path_(case_dir / "lock") {}
-  ~CaseLock() { release(); }
-  /// Returns false if a live process holds the case. `previous` receives the old lock's text.
-  bool acquire(std::string& previous) {
-    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT, 0644);
-    if (fd_ < 0) throw std::runtime_error(path_.string() + ": cannot open lock file");
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      fd_ = -1;
-      return false;
-    }
-    char buf[256] = {0};
-    const ssize_t n = ::pread(fd_, buf, sizeof(buf) - 1, 0);
-    previous = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "";
-    const std::string me =
-        fmt::format("{} {} {:.0f}\n", hostname(), static_cast<long>(::getpid()), now_epoch());
-    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) < 0)
-      throw std::runtime_error(path_.string() + ": cannot write lock file");
-    return true;
-  }
-  void heartbeat() {
-    if (fd_ >= 0) ::futimens(fd_, nullptr);
-  }
-  void release() {
-    if (fd_ < 0) return;
-    if (::ftruncate(fd_, 0) != 0) { /* the lock is released anyway */
-    }
-    ::flock(fd_, LOCK_UN);
-    ::close(fd_);
-    fd_ = -1;
-  }
-  /// True if some live process holds the lock now.
-  static bool held(const fs::path& case_dir) {
-    const fs::path p = case_dir / "lock";
-    const int fd = ::open(p.c_str(), O_RDONLY);
-    if (fd < 0) return false;
-    const bool busy = ::flock(fd, LOCK_SH | LOCK_NB) != 0;
-    if (!busy) ::flock(fd, LOCK_UN);
-    ::close(fd);
-    return busy;
-  }
-
- private:
-  fs::path path_;
-  int fd_ = -1;
-};
-
 struct CaseStatus {
   std::string state = "pending";  ///< pending, running, done, failed
   std::string stage, detail, message;
   double fraction = 0, updated = 0, started = 0;
+  /// The case's overall fraction (see overall_fraction) when this session began: the ETA of a
+  /// resumed case comes from this session's rate, not from the fraction done before it.
+  double session_start_fraction = 0;
   bool resumable = false;  ///< a checkpoint exists
 };
 
@@ -176,6 +138,7 @@ CaseStatus read_status(const fs::path& case_dir) {
       s.fraction = j.value("fraction", 0.0);
       s.updated = j.value("updated", 0.0);
       s.started = j.value("started", 0.0);
+      s.session_start_fraction = j.value("session_start_fraction", 0.0);
       if (s.state != "pending" && s.state != "running" && s.state != "done" &&
           s.state != "failed" && s.state != "interrupted")
         throw std::runtime_error(fmt::format("unknown state \"{}\"", s.state));
@@ -194,10 +157,16 @@ CaseStatus read_status(const fs::path& case_dir) {
 }
 
 void write_status(const fs::path& case_dir, const CaseStatus& s) {
-  const nlohmann::json j = {
-      {"state", s.state},     {"stage", s.stage},     {"fraction", s.fraction},
-      {"detail", s.detail},   {"message", s.message}, {"updated", now_epoch()},
-      {"started", s.started}, {"host", hostname()},   {"pid", static_cast<long>(::getpid())}};
+  const nlohmann::json j = {{"state", s.state},
+                            {"stage", s.stage},
+                            {"fraction", s.fraction},
+                            {"detail", s.detail},
+                            {"message", s.message},
+                            {"updated", now_epoch()},
+                            {"started", s.started},
+                            {"host", hostname()},
+                            {"pid", static_cast<long>(::getpid())},
+                            {"session_start_fraction", s.session_start_fraction}};
   write_file_atomic((case_dir / "status.json").string(), j.dump(2) + "\n");
 }
 
@@ -209,6 +178,19 @@ double overall_fraction(const CaseStatus& s) {
   if (s.stage == "consolidate") return 0.15 + 0.1 * std::min(1.0, 4.0 * s.fraction);
   if (s.stage == "shear") return 0.25 + 0.75 * s.fraction;
   return 0.0;
+}
+
+/// --jobs / --threads when given (>= 0), else the study's value; 0 is "automatic" either way.
+int choose(int option, int study_value) {
+  return option >= 0 ? option : study_value;
+}
+
+/// The overall fraction a running case gained in this session, once it is enough to give a rate
+/// (1 % of the case, and 5 s); 0 otherwise.
+double session_gain(const CaseStatus& s) {
+  if (s.state != "running" || s.started <= 0 || s.session_start_fraction < 0) return 0.0;
+  const double g = overall_fraction(s) - s.session_start_fraction;
+  return g >= 0.01 && now_epoch() - s.started >= 5.0 ? g : 0.0;
 }
 
 int machine_cores() {
@@ -235,25 +217,26 @@ int study_run_case(const StudyOptions& o) {
   CaseLock lock(cdir);
   std::string previous;
   if (!lock.acquire(previous)) {
-    std::fprintf(stderr,
-                 "case %s is being run by another process (lock %s); not starting it twice\n",
-                 sc->id.c_str(), (cdir / "lock").c_str());
+    std::fprintf(stderr, "case %s is being run by %s (lock %s); not starting it twice\n",
+                 sc->id.c_str(), CaseLock::describe(previous).c_str(), (cdir / "lock").c_str());
     return 4;
   }
   if (!previous.empty() && !o.quiet)
     std::fprintf(stderr, "case %s: took over the stale lock of a process that stopped (%s)\n",
-                 sc->id.c_str(), previous.substr(0, previous.find('\n')).c_str());
+                 sc->id.c_str(), previous.c_str());
   CaseStatus st = read_status(cdir);
   if (st.state == "done" && fs::exists(cdir / "summary.json")) {
     if (!o.quiet) std::fprintf(stderr, "case %s is already done\n", sc->id.c_str());
     return 0;
   }
-  const int threads =
-      o.threads > 0 ? o.threads : (s.default_threads > 0 ? s.default_threads : machine_cores());
+  const int threads = choose(o.threads, s.default_threads) > 0
+                          ? choose(o.threads, s.default_threads)
+                          : machine_cores();
   omp_set_num_threads(threads);
   st.state = "running";
   st.message.clear();
   st.started = now_epoch();
+  st.session_start_fraction = -1;  // set by the first report of this session
   write_status(cdir, st);
   CaseRunOptions ro;
   ro.out_dir = cdir.string();
@@ -269,6 +252,7 @@ int study_run_case(const StudyOptions& o) {
     st.stage = stage;
     st.fraction = fraction;
     st.detail = detail;
+    if (st.session_start_fraction < 0) st.session_start_fraction = overall_fraction(st);
     if (std::chrono::duration<double>(now - last).count() < 2.0) return;
     last = now;
     write_status(cdir, st);
@@ -341,6 +325,9 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
   std::map<std::string, std::pair<double, int>> sample_time;  // sample -> (sum wall s, n)
   double remaining = 0.0, done_seconds = 0.0, done_cost = 0.0;
   int unknown = 0;
+  // The running cases' rates in this session: seconds per unit of estimated work (case_cost),
+  // for the cases of which nothing is finished yet.
+  double run_seconds = 0.0, run_cost = 0.0;
   std::vector<std::pair<const StudyCase*, CaseStatus>> rows;
   for (const auto& c : s.cases) {
     const CaseStatus st = read_status(dir / c.id);
@@ -354,6 +341,9 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
         done_seconds += t.value("wall_seconds", 0.0);
         done_cost += case_cost(c);
       }
+    } else if (const double g = session_gain(st); g > 0.0) {
+      run_seconds += now_epoch() - st.started;
+      run_cost += g * case_cost(c);
     }
   }
   for (const auto& [c, st] : rows) {
@@ -368,8 +358,10 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
       remaining += (1.0 - f) * it->second.first / it->second.second;
     else if (done_cost > 0.0)  // no finished case of this sample: scale by the estimated work
       remaining += (1.0 - f) * case_cost(*c) * done_seconds / done_cost;
-    else if (st.state == "running" && f > 0.02 && st.started > 0)
-      remaining += (now_epoch() - st.started) * (1.0 - f) / f;
+    else if (const double g = session_gain(st); g > 0.0)  // its own rate in this session
+      remaining += (now_epoch() - st.started) * (1.0 - f) / g;
+    else if (run_cost > 0.0)  // pending: the running cases' rate, scaled by the work
+      remaining += (1.0 - f) * case_cost(*c) * run_seconds / run_cost;
     else
       ++unknown;
   }
@@ -384,7 +376,8 @@ int study_status(const StudyOptions& o) {
   const fs::path dir = results_dir(o, s);
   claim_results_dir(s, dir, false);
   double eta = NAN;
-  const int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : machine_cores());
+  const int jobs =
+      choose(o.jobs, s.default_jobs) > 0 ? choose(o.jobs, s.default_jobs) : machine_cores();
   std::fputs(status_table(s, dir, &eta, jobs).c_str(), stdout);
   int done = 0, failed = 0;
   // Per cell: replicates done and failed, in matrix order.
@@ -637,11 +630,11 @@ int study_run(const StudyOptions& o) {
     return rank[a] < rank[b];
   });
   std::vector<bool> taken(queue.size(), false);
-  int jobs = o.jobs > 0 ? o.jobs : (s.default_jobs > 0 ? s.default_jobs : cores);
+  int jobs = choose(o.jobs, s.default_jobs) > 0 ? choose(o.jobs, s.default_jobs) : cores;
   jobs = std::max(1, std::min<int>(jobs, static_cast<int>(queue.size())));
-  const int threads = o.threads > 0
-                          ? o.threads
-                          : (s.default_threads > 0 ? s.default_threads : std::max(1, cores / jobs));
+  const int threads = choose(o.threads, s.default_threads) > 0
+                          ? choose(o.threads, s.default_threads)
+                          : std::max(1, cores / jobs);
   std::printf(
       "study %s: %zu cases, %zu to run, %d at a time with %d thread(s) each; results in %s\n",
       s.name.c_str(), s.cases.size(), queue.size(), jobs, threads, dir.c_str());
@@ -797,7 +790,9 @@ int study_submit_slurm(const StudyOptions& o) {
     std::printf("every case of %s is done; nothing to submit\n", s.name.c_str());
     return 0;
   }
-  const int threads = o.threads > 0 ? o.threads : (s.default_threads > 0 ? s.default_threads : 2);
+  // 0 (automatic): 2 CPUs per task, the nodes' core counts being unknown here.
+  const int threads =
+      choose(o.threads, s.default_threads) > 0 ? choose(o.threads, s.default_threads) : 2;
   fs::create_directories(dir / "slurm");
   std::string list;
   for (const auto& id : pending) list += id + "\n";

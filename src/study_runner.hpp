@@ -1,7 +1,8 @@
 #pragma once
 // Running a study: `dem study run | run-case | status | collect | submit`.
 //
-// Layout of a results folder (default results/<study>):
+// Layout of a results folder (default runs/<study> in the current folder, git-ignored in the
+// repository; --results DIR):
 //   study.json                 the study's name, file and expanded case list (guards the folder)
 //   <case>/...                 the case's outputs (see direct_shear.hpp), plus
 //   <case>/status.json         state (pending, running, done, failed), stage, progress, message
@@ -20,9 +21,11 @@ namespace gs {
 
 struct StudyOptions {
   std::string study_file;
-  std::string results;  ///< "" : results/<study name>
-  int jobs = 0;         ///< concurrent cases (0: from the study, else the machine)
-  int threads = 0;      ///< threads per case (0: from the study, else the machine)
+  std::string results;  ///< "" : runs/<study name>
+  /// Concurrent cases; -1: not given (the study's `jobs`); 0: automatic (the machine's cores).
+  int jobs = -1;
+  /// Threads per case; -1: not given (the study's `threads`); 0: automatic (cores / jobs).
+  int threads = -1;
   std::string case_id;  ///< run-case
   std::string exe;      ///< path of this program (to start run-case processes)
   bool quiet = false;

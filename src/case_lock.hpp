@@ -1,0 +1,37 @@
+#pragma once
+// The lock of a case's output folder (<folder>/lock), taken by `dem run` and `dem study run-case`
+// before they write anything there: two processes never run one case into one folder. It is an
+// advisory flock() on the file, so the kernel drops it when its holder dies (a killed run's lock
+// is stale at once and the next run takes it over); the file holds the holder's host, pid and
+// start time (epoch seconds), for the message of the process that finds it taken.
+#include <filesystem>
+#include <string>
+
+namespace gs {
+
+class CaseLock {
+ public:
+  explicit CaseLock(const std::filesystem::path& case_dir) : path_(case_dir / "lock") {}
+  ~CaseLock() { release(); }
+  CaseLock(const CaseLock&) = delete;
+  CaseLock& operator=(const CaseLock&) = delete;
+
+  /// Takes the lock; false if a live process holds it (then `previous` is its holder's line).
+  /// When it is taken, `previous` receives the line of the stale holder ("" if none).
+  bool acquire(std::string& previous);
+  /// Touches the lock file (its mtime says the holder is alive and working).
+  void heartbeat();
+  void release();
+  const std::filesystem::path& path() const { return path_; }
+
+  /// True if some live process holds the lock of `case_dir` now.
+  static bool held(const std::filesystem::path& case_dir);
+  /// The holder's line "host pid start" as a phrase: "process 123 on host h since 04:05:06".
+  static std::string describe(const std::string& line);
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
+
+}  // namespace gs
