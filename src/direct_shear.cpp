@@ -692,6 +692,8 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
       prep["expansion_steps"].get<std::int64_t>() + prep["equilibrium_steps"].get<std::int64_t>();
   const double final_dy = platen_height(sim) - shear.y0();
   nlohmann::json summary = {{"case", c.name},
+                            {"version", kVersion},
+                            {"commit", kGitCommit},
                             {"sample", c.sample},
                             {"seed", c.specimen.seed},
                             {"rolling_friction", c.engine.contact.ball_ball.rolling_friction},

@@ -17,9 +17,10 @@
 #      without the paper's claims);
 #   3. a study with a dimension beyond the paper's (sample x mu_r x normal stress): the paper's
 #      figures and claims once per normal stress;
-#   4. n = 1: the quick study (studies/quick.json, 15 small cases, about a minute on two cores)
-#      with every figure and a report whose claims say n = 1; --repeat as a scatter estimate; the
-#      committed results/paper and results/quick folders (no study.json, no case folders) read
+#   4. n = 1: the quick study (studies/quick.json, 15 small cases, about a minute on two cores),
+#      its summary.csv against its golden hash (tests/golden/goldens.json), with every figure
+#      and a report whose claims say n = 1; --repeat as a scatter estimate; the committed
+#      results/paper and results/quick folders (no study.json, no case folders) read
 #      without changing them;
 #   5. refusals with exit code 2: no results, an unknown --where or --metric, a --replicate beyond
 #      the study's, a missing --repeat folder (no report written), a folder that is not a case.
@@ -481,6 +482,14 @@ pass "dem study run studies/quick.json ($((SECONDS - start)) s)"
 for f in study.json summary.csv cells.csv; do
   [[ -s "$results/$f" ]] || fail "the study wrote no $f"
 done
+# The golden hash of its summary (tests/golden/goldens.json; scripts/update_goldens.py updates it
+# with results/quick when a change moves the bits).
+if "$python" "$src/scripts/update_goldens.py" check-summary "$results" > "$work/golden.out" \
+  2> "$work/golden.err"; then
+  pass "$(cat "$work/golden.out")"
+else
+  fail "$(cat "$work/golden.err")"
+fi
 if figures "$results" > "$work/figures.log" 2>&1; then
   pass "scripts/figures.py on the quick study"
 else
