@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <ctime>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -73,6 +74,37 @@ bool CaseLock::held(const std::filesystem::path& case_dir) {
   if (!busy) ::flock(fd, LOCK_UN);
   ::close(fd);
   return busy;
+}
+
+FolderLock::~FolderLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing the descriptor releases the lock
+}
+
+bool FolderLock::acquire(std::string& holder) {
+  fd_ = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd_ < 0) throw std::runtime_error(dir_.string() + ": cannot open the folder to lock it");
+  if (::flock(fd_, LOCK_EX | LOCK_NB) == 0) return true;
+  // The holder: the FLOCK line of /proc/locks on this folder's inode.
+  struct stat st {};
+  holder = "another process";
+  if (::fstat(fd_, &st) == 0) {
+    std::ifstream locks("/proc/locks");
+    std::string line;
+    const std::string inode = fmt::format(":{}", static_cast<unsigned long long>(st.st_ino));
+    while (std::getline(locks, line)) {
+      std::istringstream in(line);
+      std::string n, kind, mode, access, pid, dev;
+      if (!(in >> n >> kind >> mode >> access >> pid >> dev) || kind != "FLOCK") continue;
+      if (dev.size() > inode.size() &&
+          dev.compare(dev.size() - inode.size(), inode.size(), inode) == 0) {
+        holder = fmt::format("process {} on {}", pid, hostname());
+        break;
+      }
+    }
+  }
+  ::close(fd_);
+  fd_ = -1;
+  return false;
 }
 
 std::string CaseLock::describe(const std::string& line) {

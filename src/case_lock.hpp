@@ -1,9 +1,13 @@
 #pragma once
-// The lock of a case's output folder (<folder>/lock), taken by `dem run` and `dem study run-case`
-// before they write anything there: two processes never run one case into one folder. It is an
-// advisory flock() on the file, so the kernel drops it when its holder dies (a killed run's lock
-// is stale at once and the next run takes it over); the file holds the holder's host, pid and
-// start time (epoch seconds), for the message of the process that finds it taken.
+// The locks of a case's output folder, so that two processes never run one case into one folder.
+// Both are advisory flock()s, which the kernel drops when their holder dies (a killed run's lock
+// is stale at once and the next run takes it over).
+//   CaseLock: <folder>/lock, taken by `dem study run-case`; the file holds the holder's host, pid
+//             and start time (epoch seconds), for the message of the process that finds it taken.
+//   FolderLock: the folder itself, taken by `dem run` and `dem study run-case` before anything
+//             is read or written there: taking it changes nothing in the folder (a refused input
+//             leaves the folder as it was, mtimes included); the holder's pid comes from
+//             /proc/locks.
 #include <filesystem>
 #include <string>
 
@@ -31,6 +35,21 @@ class CaseLock {
 
  private:
   std::filesystem::path path_;
+  int fd_ = -1;
+};
+
+class FolderLock {
+ public:
+  explicit FolderLock(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  ~FolderLock();
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+  /// Takes the lock of the (existing) folder; false if a live process holds it, then `holder`
+  /// says which ("process 123 on host h").
+  bool acquire(std::string& holder);
+
+ private:
+  std::filesystem::path dir_;
   int fd_ = -1;
 };
 

@@ -109,13 +109,14 @@ int run_case(const RunOptions& o, const std::string& cmdline) {
   gs::ensure_writable_dir(o.out, "the output folder", "--out folder");
   // One run per folder: a second one (another terminal, a script run twice) would write the
   // same files.
-  gs::CaseLock lock(o.out);
+  // The folder itself is locked: nothing in it changes before the checkpoint is read.
+  gs::FolderLock lock(o.out);
   std::string holder;
   if (!lock.acquire(holder)) {
     std::cerr << fmt::format(
-        "error: {} is being run into {} by {} (lock {}); not starting it twice: wait for it, or "
-        "choose another --out folder\n",
-        c.name, o.out, gs::CaseLock::describe(holder), lock.path().string());
+        "error: {} is being run into {} by {}; not starting it twice: wait for it, or choose "
+        "another --out folder\n",
+        c.name, o.out, holder);
     return 4;
   }
   if (o.threads > 0) omp_set_num_threads(o.threads);

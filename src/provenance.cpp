@@ -57,14 +57,11 @@ void ensure_writable_dir(const std::filesystem::path& dir, const std::string& wh
   if (!std::filesystem::is_directory(dir))
     throw InputError(fmt::format("{} {} is a file, not a folder; choose another {}", what,
                                  dir.string(), option));
-  // A probe file: permissions, a read-only file system and a full disk's missing inodes alike.
-  const std::filesystem::path probe = dir / (".write-test." + std::to_string(::getpid()) + ".tmp");
-  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
-  if (fd < 0)
+  // Permissions and a read-only file system, asked without writing (an existing folder of a
+  // refused input must stay as it was, mtime included).
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
     throw InputError(fmt::format("{} {} is not writable ({}); choose another {}", what,
                                  dir.string(), std::strerror(errno), option));
-  ::close(fd);
-  std::filesystem::remove(probe, ec);
 }
 
 int resolve_threads(int requested) {

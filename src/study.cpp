@@ -1,5 +1,6 @@
 #include "study.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
@@ -219,17 +220,37 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   root.finish();
   check_study_size(s.dimensions, s.replicates, file);  // before the matrix is expanded
 
-  // The base case as written, before the matrix replaces some of its values: a value that every
-  // case overrides is still a mistake in the file (with the first sample; a mistake in a sample
-  // is reported by the cases, at its own JSON path).
+  // The base case as written, before the matrix replaces some of its values: a wrong value at a
+  // key that every case overrides is still a mistake in the file, which the expanded cases would
+  // hide. So the base is read as a case (with the first sample), and its errors at the paths of
+  // the dimensions are reported; any other error of the base is the expanded cases' to report
+  // (at their own paths: an error that a dimension's value resolves, such as a cross-check
+  // between two keys or a bound of the work, is none).
   {
     nlohmann::json b = base;
     b["sample"] = sample_docs.begin().value();
     if (!b["sample"].contains("name")) b["sample"]["name"] = sample_docs.begin().key();
+    struct Unbounded {  // the limits of the work lifted while the base is read, then restored
+      InputLimits saved = input_limits();
+      Unbounded() {
+        InputLimits& l = input_limits();
+        l.max_particles = l.max_steps = l.max_rows = l.max_bytes = HUGE_VAL;
+      }
+      ~Unbounded() { input_limits() = saved; }
+    };
     try {
+      const Unbounded unbounded;
       (void)parse_case(b, file, "/base");
     } catch (const InputError& e) {
-      if (std::string(e.what()).find(": /base/sample") == std::string::npos) throw;
+      const std::string what = e.what();
+      for (const auto& d : s.dimensions) {
+        if (d.parameter == "sample") continue;
+        std::string at = "/base/" + d.path;
+        std::replace(at.begin(), at.end(), '.', '/');
+        if (what.find(": " + at + ":") != std::string::npos ||
+            what.find(": " + at + "/") != std::string::npos)
+          throw;
+      }
     }
   }
 

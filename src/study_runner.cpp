@@ -221,6 +221,13 @@ int study_run_case(const StudyOptions& o) {
                  sc->id.c_str(), CaseLock::describe(previous).c_str(), (cdir / "lock").c_str());
     return 4;
   }
+  FolderLock folder_lock(cdir);  // the lock `dem run --out` takes: the two exclude each other
+  std::string holder;
+  if (!folder_lock.acquire(holder)) {
+    std::fprintf(stderr, "case %s is being run into %s by %s; not starting it twice\n",
+                 sc->id.c_str(), cdir.c_str(), holder.c_str());
+    return 4;
+  }
   if (!previous.empty() && !o.quiet)
     std::fprintf(stderr, "case %s: took over the stale lock of a process that stopped (%s)\n",
                  sc->id.c_str(), previous.c_str());

@@ -2,8 +2,8 @@
 # Command-line test of `dem run`'s lock on its --out folder and of its Ctrl-C, run by ctest as
 #   bash tests/cli/test_lock.sh <path-to-dem> <source-dir>
 # A run of the small case (sheared ten times slower than studies/cases/small-coarse.json, so that
-# it lasts some seconds) holds <out>/lock: a second `dem run` into the same folder exits 4 at once,
-# saying which process holds it, and writes nothing there. SIGINT (Ctrl-C) to the first run: it
+# it lasts some seconds) holds the lock of its --out folder: a second `dem run` into the same
+# folder exits 4 at once, saying which process holds it. SIGINT (Ctrl-C) to the first run: it
 # exits 130 saying that the case stopped at its checkpoint and that the same command resumes it;
 # the same command then resumes and finishes (exit 0) with the summary written.
 set -euo pipefail
@@ -35,21 +35,20 @@ EOF
 # The first run, in the background (dem itself, so that the signal reaches it).
 "$dem" run case.json --out out --threads 1 --checkpoint-interval 0.2 > first.out 2> first.err &
 bg=$!
-# Wait until it holds the lock and has written its first checkpoint (its signal handler is set).
+# Wait until it has written its first checkpoint (it holds the lock; its signal handler is set).
 for _ in $(seq 1 $((300 * scale))); do
-  [[ -s out/lock && -f out/checkpoint.h5 ]] && break
+  [[ -f out/checkpoint.h5 ]] && break
   sleep 0.1
 done
-if ! [[ -s out/lock && -f out/checkpoint.h5 ]]; then
-  fail "the first run wrote no lock and no checkpoint in 30 s: $(cat first.err)"
+if ! [[ -f out/checkpoint.h5 ]]; then
+  fail "the first run wrote no checkpoint in 30 s: $(cat first.err)"
   exit 1
 fi
 
 rc=0
 timeout $((30 * scale)) "$dem" run case.json --out out --threads 1 > second.out 2> second.err ||
   rc=$?
-if [[ $rc -eq 4 ]] && grep -qF "is being run into out by process $bg" second.err &&
-  grep -qF "out/lock" second.err; then
+if [[ $rc -eq 4 ]] && grep -qF "is being run into out by process $bg on " second.err; then
   pass "a second dem run into the same folder: exit 4, $(cut -c1-100 second.err)"
 else
   fail "second dem run: exit $rc (expected 4); stderr: $(cat second.err)"

@@ -426,7 +426,7 @@ status_before=$(cat "L/$case_a/status.json" 2> /dev/null || true)
 rc=0
 timeout "$quick" "$dem" study run-case "$study" --case "$case_a" --results L --threads 1 \
   > l2.stdout 2> l2.stderr || rc=$?
-if [[ $rc -eq 4 ]] && grep -q "being run by another process" l2.stderr; then
+if [[ $rc -eq 4 ]] && grep -q "is being run by process [0-9]* on " l2.stderr; then
   pass "lock: a second run-case of a running case exits 4: $(head -n 1 l2.stderr)"
 else
   fail "lock: second run-case: exit code $rc, expected 4; $(cat l2.stderr)"
