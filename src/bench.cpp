@@ -18,10 +18,6 @@
 #include "shear_box.hpp"
 #include "version.hpp"
 
-#ifndef GRANSHEAR_SOURCE_DIR
-#define GRANSHEAR_SOURCE_DIR "."
-#endif
-
 namespace gs {
 namespace {
 
@@ -66,7 +62,8 @@ int run_bench(const BenchOptions& opt) {
   // Prepared once through the case stages, then kept in the stage cache.
   std::unique_ptr<Simulation> packed = consolidated_specimen(bc, cache_dir, true);
 
-  omp_set_num_threads(opt.threads);
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();  // 0: all cores
+  omp_set_num_threads(threads);
   EngineParams engine = bc.engine;
   if (opt.skin_fraction >= 0.0) engine.skin_fraction = opt.skin_fraction;
   engine.fused_step = !opt.phased;
@@ -101,11 +98,10 @@ int run_bench(const BenchOptions& opt) {
   const std::string header =
       "date,commit,host,threads,particles,steps,contacts_per_particle,candidates_per_particle,"
       "neighbor_builds,dt_s,seconds,ns_per_particle_step";
-  const std::string row =
-      fmt::format("{},{},{},{},{},{},{:.3f},{:.3f},{},{:.4g},{:.4f},{:.2f}", date, kGitCommit, host,
-                  opt.threads, n, opt.steps, cpp,
-                  static_cast<double>(sim.pair_contacts().size()) / static_cast<double>(n),
-                  sim.neighbor_builds() - builds0, sim.time_step(), sec, ns);
+  const std::string row = fmt::format(
+      "{},{},{},{},{},{},{:.3f},{:.3f},{},{:.4g},{:.4f},{:.2f}", date, kGitCommit, host, threads, n,
+      opt.steps, cpp, static_cast<double>(sim.pair_contacts().size()) / static_cast<double>(n),
+      sim.neighbor_builds() - builds0, sim.time_step(), sec, ns);
   fmt::print("{}\n{}\n", header, row);
   {
     const Particles& q = sim.particles();
@@ -136,12 +132,13 @@ int run_bench(const BenchOptions& opt) {
                "servo and walls {:.2f})\n",
                tm[0] * per, tm[4] * per, busy, tm[3] * per, tm[2] * per);
   }
-  if (!opt.no_append && !opt.phased) {
-    const std::string csv = opt.csv_path.empty()
-                                ? std::string(GRANSHEAR_SOURCE_DIR) + "/results/bench/bench.csv"
-                                : opt.csv_path;
+  // The row goes into a file only when asked (--record): a benchmark run from anywhere must not
+  // edit the source tree.
+  if (!opt.record_path.empty() && !opt.phased) {
+    const std::string& csv = opt.record_path;
     const bool fresh = !std::filesystem::exists(csv);
-    std::filesystem::create_directories(std::filesystem::path(csv).parent_path());
+    const std::filesystem::path parent = std::filesystem::path(csv).parent_path();
+    if (!parent.empty()) std::filesystem::create_directories(parent);
     std::ofstream out(csv, std::ios::app);
     if (!out) throw std::runtime_error(csv + ": cannot append");
     if (fresh) out << header << "\n";

@@ -1,5 +1,6 @@
 #include "study.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
@@ -72,6 +73,24 @@ std::string value_text(const nlohmann::json& v) {
 
 }  // namespace
 
+std::string case_parameter_unit(const std::string& path) {
+  const auto parts = split_path(path);
+  const std::string& key = parts.back();
+  const std::string group = parts.size() > 1 ? parts.front() : "";
+  if (key == "normal_stress" || key == "lateral_stress") return "Pa";
+  if (key == "density") return "kg_per_m3";
+  if (key == "normal_stiffness" || key == "shear_stiffness") return "N_per_m_per_m";
+  if (key == "speed" || key == "max_speed" || key == "lateral_max_speed" ||
+      key == "max_particle_speed")
+    return "m_per_s";
+  if (group == "box" && (key == "length" || key == "height" || key == "extension_length"))
+    return "m";
+  if (key == "displacement" || key == "interval" || key == "snapshot_interval" ||
+      key == "shear_band_half_width")
+    return "m";
+  return "";
+}
+
 std::string dimension_value_text(const nlohmann::json& v) {
   return value_text(v);
 }
@@ -79,6 +98,10 @@ std::string dimension_value_text(const nlohmann::json& v) {
 Study parse_study(const nlohmann::json& doc, const std::string& file) {
   JsonNode root(doc, file);
   if (!root.is_object()) root.fail("a study must be a JSON object");
+  if (!root.has("matrix") && (root.has("sample") || root.has("scene") || root.has("particles")))
+    root.fail(
+        "this is a case (or scene) file, not a study (it has no \"matrix\"): run a case with `dem "
+        "run`, see docs/case-format.md");
   Study s;
   s.file = std::filesystem::absolute(file).lexically_normal().string();
   s.name = root.string("name");
@@ -155,6 +178,8 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
                 "shear_displacement; or a dotted path such as contact.ball_wall.friction)",
                 d.parameter));
     }
+    d.unit = d.parameter == "sample" ? "" : case_parameter_unit(d.path);
+    d.column = d.unit.empty() ? d.parameter : d.parameter + "_" + d.unit;
     const std::string key = d.parameter == "sample" ? "sample" : d.path;
     if (!seen_paths.insert(key).second)
       dn.child("parameter").fail("this parameter is already a dimension");
@@ -194,6 +219,40 @@ Study parse_study(const nlohmann::json& doc, const std::string& file) {
   }
   root.finish();
   check_study_size(s.dimensions, s.replicates, file);  // before the matrix is expanded
+
+  // The base case as written, before the matrix replaces some of its values: a wrong value at a
+  // key that every case overrides is still a mistake in the file, which the expanded cases would
+  // hide. So the base is read as a case (with the first sample), and its errors at the paths of
+  // the dimensions are reported; any other error of the base is the expanded cases' to report
+  // (at their own paths: an error that a dimension's value resolves, such as a cross-check
+  // between two keys or a bound of the work, is none).
+  {
+    nlohmann::json b = base;
+    b["sample"] = sample_docs.begin().value();
+    if (!b["sample"].contains("name")) b["sample"]["name"] = sample_docs.begin().key();
+    struct Unbounded {  // the limits of the work lifted while the base is read, then restored
+      InputLimits saved = input_limits();
+      Unbounded() {
+        InputLimits& l = input_limits();
+        l.max_particles = l.max_steps = l.max_rows = l.max_bytes = HUGE_VAL;
+      }
+      ~Unbounded() { input_limits() = saved; }
+    };
+    try {
+      const Unbounded unbounded;
+      (void)parse_case(b, file, "/base");
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      for (const auto& d : s.dimensions) {
+        if (d.parameter == "sample") continue;
+        std::string at = "/base/" + d.path;
+        std::replace(at.begin(), at.end(), '.', '/');
+        if (what.find(": " + at + ":") != std::string::npos ||
+            what.find(": " + at + "/") != std::string::npos)
+          throw;
+      }
+    }
+  }
 
   // Expansion: the cartesian product, first dimension slowest.
   std::vector<std::size_t> idx(s.dimensions.size(), 0);
