@@ -73,9 +73,9 @@ printf '{"name": "m", ' > malformed.json
 refuse "malformed JSON" "malformed JSON" malformed.json
 
 # --- 2. a calibration end to end ---------------------------------------------------------------
-# The target: 42 degrees, inside what mu_r = 0 and 0.4 give in this small box (about 33 to 52
+# The target: 36 degrees, inside what mu_r = 0 and 0.4 give in this small box (about 30 to 42
 # degrees; checked below: were it not, the status would be unreachable and the test would say so).
-cal_file cal 42 '[50000, 100000, 200000]' 30
+cal_file cal 36 '[50000, 100000, 200000]' 30
 rc=0
 "$dem" calibrate cal.json --results R --jobs 2 --threads 1 --quiet > cal.out 2> cal.err || rc=$?
 if [[ $rc -ne 0 ]]; then
@@ -88,7 +88,7 @@ for f in calibration.json calibration_points.csv calibration_curve.csv CALIBRATI
   [[ -s R/$f ]] || fail "R/$f is missing"
 done
 rc=0
-"$python" - R 42 1 << 'EOF' > check.out 2>&1 || rc=$?
+"$python" - R 36 1 << 'EOF' > check.out 2>&1 || rc=$?
 import json, math, sys
 from pathlib import Path
 import numpy as np
@@ -103,7 +103,9 @@ def check(ok, what):
     if not ok:
         bad.append(what)
 
-check(cal["status"] in ("converged", "budget"), f"status {cal['status']}: {cal['message']}")
+# The tiny box scatters: the refinement may end on its budget, or stall where the next mu_r would
+# repeat a measured one; either way the answer below must be what the points give.
+check(cal["status"] in ("converged", "budget", "stalled"), f"status {cal['status']}: {cal['message']}")
 check(cal["cases_used"] <= cal["budget_cases"] == 30, f"cases {cal['cases_used']} of {cal['budget_cases']}")
 check(len(study["cases"]) == cal["cases_used"], f"{len(study['cases'])} cases in runs/, {cal['cases_used']} used")
 # The Mohr-Coulomb angle of each mu_r from the cases' summaries, refitted here.
@@ -203,7 +205,7 @@ if [[ $rc -eq 0 && $status == unreachable ]] && grep -q "above what the measured
 else
   fail "80 degrees: exit $rc, status $status, $(cat far.out | tail -3)"
 fi
-cal_file other 42 '[50000, 100000, 200000]' 30
+cal_file other 36 '[50000, 100000, 200000]' 30
 cp R/calibration.json before.json
 rc=0
 "$dem" calibrate other.json --results R --quiet > other.out 2> other.err || rc=$?
@@ -225,7 +227,7 @@ else
 fi
 
 # --slurm: the first round written as a job array of the study runner, nothing run, no result.
-cal_file slurm 42 '[50000, 100000, 200000]' 30
+cal_file slurm 36 '[50000, 100000, 200000]' 30
 rc=0
 "$dem" calibrate slurm.json --results S --slurm --partition p1 > slurm.out 2>&1 || rc=$?
 if [[ $rc -eq 0 && -s S/runs/slurm/slurm.sbatch && ! -e S/calibration.json ]] &&

@@ -589,8 +589,8 @@ else
   fail "report.py --repeat exited with an error: $(tail -n 5 "$work/report-repeat.log")"
 fi
 
-# The committed folders (summary.csv and timeseries/ from builds before replicates): read, n = 1,
-# without writing into them.
+# The committed folders (summary.csv and timeseries/, no study.json; results/paper from a build
+# before replicates): read, n = 1, without writing into them.
 # The figures of the two are drawn alike (the same reader, the same format): those of paper only.
 touch stamp
 sleep 1
@@ -606,9 +606,12 @@ for name in paper quick; do
       grep -q "fig11_force_chains: not drawn" "committed-$name.log" ||
       fail "figures.py on the committed results/$name: $(tail -n 5 "committed-$name.log")"
   fi
+  # A folder collected before replicates has no cells.csv, and the report says so.
+  cells_said=1
+  [[ -e $committed/cells.csv ]] || cells_said=0
   if report "$committed" --out "committed-$name.md" --figures "committed-paper" "${extra[@]}" \
     >> "committed-$name.log" 2>&1 && grep -q "not resolved (n = 1" "committed-$name.md" &&
-    grep -q "cells.csv is missing" "committed-$name.md"; then
+    { [[ $cells_said -eq 1 ]] || grep -q "cells.csv is missing" "committed-$name.md"; }; then
     pass "the committed results/$name (no study.json, n = 1): report"
   else
     fail "report.py on the committed results/$name: $(tail -n 5 "committed-$name.log")"
