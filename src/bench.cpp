@@ -27,7 +27,9 @@ double process_cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-constexpr double kSafety = 0.3;        // automatic time step safety factor of the cases
+// The time step safety factor: the cases' default before it became 0.45 (docs/timestep.md), kept
+// so that the rows of results/bench stay comparable.
+constexpr double kSafety = 0.3;
 constexpr double kStress = 150e3;      // [Pa]
 constexpr double kShearSpeed = 0.005;  // [m/s]
 constexpr std::uint64_t kSeed = 20261213;
