@@ -10,6 +10,8 @@
 
 #include <fmt/format.h>
 
+#include "results_files.hpp"
+
 namespace gs {
 namespace {
 
@@ -26,20 +28,6 @@ Eigen::MatrixXd inverse_normal_matrix(const Eigen::HouseholderQR<Eigen::MatrixXd
   return r_inv * r_inv.transpose();
 }
 
-std::string csv_number(double v) {
-  return std::isfinite(v) ? fmt::format("{}", v) : std::string();
-}
-
-nlohmann::json read_json_or_null(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) return nullptr;
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception&) {
-    return nullptr;
-  }
-}
-
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> out;
   std::string cur;
@@ -53,11 +41,6 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   }
   out.push_back(cur);
   return out;
-}
-
-double summary_number(const nlohmann::json& sum, const std::string& key) {
-  const auto it = sum.find(key);
-  return it != sum.end() && it->is_number() ? it->get<double>() : kNaN;
 }
 
 /// A normal stress [kPa] as written in column names: 50, 12.5.

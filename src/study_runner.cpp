@@ -31,6 +31,7 @@
 #include "json_input.hpp"
 #include "progress.hpp"
 #include "provenance.hpp"
+#include "results_files.hpp"
 #include "statistics.hpp"
 #include "study.hpp"
 
@@ -54,16 +55,6 @@ std::string hostname() {
 /// (and the folder scripts/reproduce.sh uses).
 fs::path results_dir(const StudyOptions& o, const Study& s) {
   return o.results.empty() ? fs::path("runs") / s.name : fs::path(o.results);
-}
-
-nlohmann::json read_json_or_null(const fs::path& p) {
-  std::ifstream in(p);
-  if (!in) return nullptr;
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception&) {
-    return nullptr;
-  }
 }
 
 /// Checks that `dir` holds this study (or nothing) before anything is written; then records it.
@@ -434,16 +425,6 @@ const std::vector<std::string> kLeadingMetrics = {
 /// The metrics with pivot tables.
 const std::vector<std::string> kPivotMetrics = {"peak_shear_stress_kPa", "final_vertical_disp_mm",
                                                 "coordination_final"};
-
-std::string csv_number(double v) {
-  return std::isfinite(v) ? fmt::format("{}", v) : std::string();
-}
-
-/// A summary value as a number, NaN if it is missing, null or not a number.
-double summary_number(const nlohmann::json& sum, const std::string& key) {
-  const auto it = sum.find(key);
-  return it != sum.end() && it->is_number() ? it->get<double>() : NAN;
-}
 
 struct CellRows {
   std::string id;
