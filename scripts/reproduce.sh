@@ -60,9 +60,9 @@ if [ -d "$keep/repeat" ]; then repeat=(--repeat "$keep/repeat"); fi
 if [ "$update" -eq 1 ]; then
   # The small results in the repository: tables, time series (every other row), figures, report.
   mkdir -p "$keep/figures" "$keep/timeseries"
-  shopt -s nullglob  # pivots only with two dimensions or more
-  cp "$results"/summary.csv "$results"/cells.csv "$results"/pivot_*.csv "$results/REPORT.md" \
-    "$keep/"
+  shopt -s nullglob  # pivots only with two dimensions or more, envelope.csv with normal stresses
+  cp "$results"/summary.csv "$results"/cells.csv "$results"/pivot_*.csv "$results"/envelope*.csv \
+    "$results/REPORT.md" "$keep/"
   cp "$results"/figures/*.png "$results"/figures/*.pdf "$keep/figures/"
   for f in "$results"/timeseries/*.csv; do
     awk 'NR == 1 || NR % 2 == 0' "$f" > "$keep/timeseries/$(basename "$f")"
