@@ -58,13 +58,13 @@ t_script=$(now_ms)
 
 # --- the study -----------------------------------------------------------------------------------
 # As studies/quick.json, but the coarse sand only, in an 8 x 4 mm box (about 145 disks), sheared
-# 0.6 mm at 0.05 m/s (61 time-series rows); a wall-clock checkpoint every 0.05 s, so that
+# 0.6 mm at 0.025 m/s (61 time-series rows); a wall-clock checkpoint every 0.05 s, so that
 # checkpoints are written in the middle of consolidation and shear. Each stage takes a few hundred
 # milliseconds on this engine: long enough for the kills below (10 ms polls) to land in it.
 base='"base": {
     "box": {"length": 0.008, "height": 0.004, "extension_length": 0.001},
     "normal_stress": 150000,
-    "shear": {"speed": 0.05, "displacement": 0.0006},
+    "shear": {"speed": 0.025, "displacement": 0.0006},
     "preparation": {"steps_per_increment": 3000, "max_equilibrium_steps": 20000},
     "consolidation": {"min_steps": 20000, "max_steps": 100000},
     "output": {"interval": 1e-5, "circle_rows": 2, "circle_cols": 4, "map_nx": 40, "map_ny": 20,
@@ -231,6 +231,16 @@ into_consolidation() {
   [[ -n $first_inode ]] || first_inode=$inode
   [[ $inode != "$first_inode" ]]
 }
+# In shear, once a checkpoint written after the session's N-th time-series row exists (a checkpoint
+# in the middle of the stage for the next session to resume from, however slow the watcher is).
+shear_inode=''
+into_shear() {  # rows
+  rows_over "$r2/timeseries.csv" "$1" || return 1
+  local inode
+  inode=$(stat -c %i "$r2/checkpoint.h5" 2> /dev/null) || return 1
+  [[ -n $shear_inode ]] || shear_inode=$inode
+  [[ $inode != "$shear_inode" ]]
+}
 t0=$(now_ms)
 for attempt in 1 2 3; do
   rm -rf R2
@@ -249,7 +259,8 @@ for attempt in 1 2 3; do
     echo "kill 2 missed consolidation: R2 again from scratch"
   fi
 done
-if kill_session 3 2 shear rows_over "$r2/timeseries.csv" 5; then
+shear_inode=''
+if kill_session 3 2 shear into_shear 5; then
   pass "kill 3 landed in shear"
 else
   fail "kill 3 landed elsewhere than in shear"
@@ -257,9 +268,10 @@ fi
 rows3=0
 [[ -e $r2/timeseries.csv ]] && rows3=$(($(wc -l < "$r2/timeseries.csv") - 1))
 # A few rows on, not many: session 4 must still be in shear when the watcher (10 ms polls) sees
-# them, and a fast engine writes several rows between two polls.
+# them and the next checkpoint, and a fast engine writes several rows between two polls.
 target4=$((rows3 + 4 < 58 ? rows3 + 4 : 58))
-if kill_session 4 1 shear rows_over "$r2/timeseries.csv" "$target4"; then
+shear_inode=''
+if kill_session 4 1 shear into_shear "$target4"; then
   pass "kill 4 landed in shear"
 else
   fail "kill 4 landed elsewhere than in shear"
