@@ -218,6 +218,12 @@ CaseConfig load_case(const std::string& path) {
   return parse_case(load_json_file(path), path);
 }
 
+nlohmann::json case_identity_json(const CaseConfig& c) {
+  nlohmann::json j = case_to_json(c);
+  j["max_particle_speed"] = CaseConfig{}.max_particle_speed;
+  return j;
+}
+
 nlohmann::json case_to_json(const CaseConfig& c) {
   const SpecimenParams& sp = c.specimen;
   return {{"name", c.name},

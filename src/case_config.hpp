@@ -75,4 +75,11 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file,
                       const std::string& path = "");
 nlohmann::json case_to_json(const CaseConfig& c);
 
+/// The case's identity (checkpoints, a study's finished cases): case_to_json with the sanity bound
+/// max_particle_speed at its default. The bound only stops a run and never changes the bits of one
+/// that passes it, so a case stopped by it resumes under a raised bound, and a study keeps its
+/// finished cases (which passed the lower one). At the default bound the identity is
+/// case_to_json itself, so checkpoints of earlier versions stay resumable.
+nlohmann::json case_identity_json(const CaseConfig& c);
+
 }  // namespace gs

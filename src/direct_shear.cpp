@@ -18,6 +18,7 @@
 #include "json_input.hpp"
 #include "measurements.hpp"
 #include "provenance.hpp"
+#include "results_files.hpp"
 #include "shear_box.hpp"
 #include "snapshot.hpp"
 #include "specimen.hpp"
@@ -614,7 +615,7 @@ StageRunOptions runner_options(const CaseConfig& c) {
   StageRunOptions o;
   o.engine = c.engine;
   o.protocol = direct_shear_protocol();
-  o.config_hash = json_hash(case_to_json(c));
+  o.config_hash = json_hash(case_identity_json(c));
   o.cache_prefix = fmt::format("{}-seed{}", c.sample, c.specimen.seed);
   o.cache_base = {{"program", "granshear"}, {"engine", kVersion}};
   return o;
@@ -653,8 +654,21 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   const fs::path dir(opt.out_dir);
   const int threads = resolve_threads(opt.threads);
   const nlohmann::json resolved = case_to_json(c);
-  if (!fs::exists(dir / "checkpoint.h5"))
+  const bool resuming = fs::exists(dir / "checkpoint.h5");
+  if (!resuming) {
     write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
+  } else {
+    // A raised max_particle_speed resumes (case_identity_json); a lowered one cannot apply to
+    // what already ran under the higher one.
+    const nlohmann::json was = read_json_or_null(dir / "config.resolved.json");
+    const double bound = was.is_object() ? was.value("max_particle_speed", c.max_particle_speed)
+                                         : c.max_particle_speed;
+    if (bound > c.max_particle_speed)
+      throw InputError(fmt::format(
+          "{}: max_particle_speed: case {} ran with {:g} m/s; a lower bound ({:g} m/s) cannot "
+          "apply to what already ran: raise it again, or run in a new folder",
+          (dir / "config.resolved.json").string(), c.name, bound, c.max_particle_speed));
+  }
 
   StageList stages = direct_shear_stages(c);
   CaseRun run(dir);
@@ -669,6 +683,9 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   // Provenance once the runner has read the checkpoint (with the session count): a damaged
   // checkpoint leaves the folder as it was.
   o.on_start = [&](const StageRunStats& st) {
+    // The checkpoint is accepted: the bound this session checks is the case's from now on.
+    if (resuming && read_json_or_null(dir / "config.resolved.json") != resolved)
+      write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
     nlohmann::json prov = provenance(threads, opt.command_line);
     prov["sessions"] = st.sessions;
     write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");
