@@ -2,7 +2,7 @@
 # Command-line test of `dem study`, run by ctest as
 #   bash tests/cli/test_study.sh <path-to-dem> <source-dir>
 # It checks the promises of docs/study-format.md on a tiny study written here (coarse sand in an
-# 8 x 4 mm box, 0.3 mm of shear, checkpoints every 0.05 s of wall clock, 2 cases):
+# 8 x 4 mm box, 0.6 mm of shear, checkpoints every 0.05 s of wall clock, 2 cases):
 #   - resume: a case killed with SIGKILL in preparation, consolidation and shear (twice), and
 #     resumed each time (once with another --threads), ends with outputs byte-identical to those
 #     of a run that never stopped;
@@ -58,15 +58,15 @@ t_script=$(now_ms)
 
 # --- the study -----------------------------------------------------------------------------------
 # As studies/quick.json, but the coarse sand only, in an 8 x 4 mm box (about 145 disks), sheared
-# 0.6 mm at 0.025 m/s (61 time-series rows); a wall-clock checkpoint every 0.05 s, so that
+# 0.6 mm at 0.01 m/s (61 time-series rows); a wall-clock checkpoint every 0.05 s, so that
 # checkpoints are written in the middle of consolidation and shear. Each stage takes a few hundred
 # milliseconds on this engine: long enough for the kills below (10 ms polls) to land in it.
 base='"base": {
     "box": {"length": 0.008, "height": 0.004, "extension_length": 0.001},
     "normal_stress": 150000,
-    "shear": {"speed": 0.025, "displacement": 0.0006},
+    "shear": {"speed": 0.01, "displacement": 0.0006},
     "preparation": {"steps_per_increment": 3000, "max_equilibrium_steps": 20000},
-    "consolidation": {"min_steps": 20000, "max_steps": 100000},
+    "consolidation": {"min_steps": 60000, "max_steps": 200000},
     "output": {"interval": 1e-5, "circle_rows": 2, "circle_cols": 4, "map_nx": 40, "map_ny": 20,
                "shear_band_half_width": 0.0006}
   }'
@@ -241,40 +241,37 @@ into_shear() {  # rows
   [[ -n $shear_inode ]] || shear_inode=$inode
   [[ $inode != "$shear_inode" ]]
 }
-t0=$(now_ms)
-for attempt in 1 2 3; do
+# The four kills, from scratch; returns 1 as soon as one misses its stage (the machine's speed
+# decides how far a session gets between two polls), and the caller starts R2 again.
+kill_sequence() {
   rm -rf R2
-  kills=0 first_inode=''
-  if kill_session 1 1 preparation after_start; then
-    pass "kill 1 landed in preparation"
-  else
-    fail "kill 1 landed elsewhere than in preparation"
-  fi
-  if kill_session 2 1 consolidation into_consolidation; then
-    pass "kill 2 landed in consolidation, after a checkpoint in its middle (attempt $attempt)"
+  kills=0 first_inode='' shear_inode=''
+  kill_session 1 1 preparation after_start || { echo "kill 1 missed preparation"; return 1; }
+  kill_session 2 1 consolidation into_consolidation ||
+    { echo "kill 2 missed the middle of consolidation"; return 1; }
+  shear_inode=''
+  kill_session 3 2 shear into_shear 5 || { echo "kill 3 missed the middle of shear"; return 1; }
+  rows3=0
+  [[ -e $r2/timeseries.csv ]] && rows3=$(($(wc -l < "$r2/timeseries.csv") - 1))
+  # A few rows on, not many: session 4 must still be in shear when the watcher (10 ms polls) sees
+  # them and the next checkpoint, and a fast engine writes several rows between two polls.
+  target4=$((rows3 + 4 < 45 ? rows3 + 4 : 45))
+  shear_inode=''
+  kill_session 4 1 shear into_shear "$target4" || { echo "kill 4 missed shear"; return 1; }
+}
+t0=$(now_ms)
+landed_all=0
+for attempt in 1 2 3; do
+  if kill_sequence; then
+    landed_all=1
     break
-  elif [[ $attempt -eq 3 ]]; then
-    fail "kill 2 landed elsewhere than in consolidation, three times"
-  else
-    echo "kill 2 missed consolidation: R2 again from scratch"
   fi
+  echo "attempt $attempt: a kill missed its stage, R2 again from scratch"
 done
-shear_inode=''
-if kill_session 3 2 shear into_shear 5; then
-  pass "kill 3 landed in shear"
+if [[ $landed_all -eq 1 ]]; then
+  pass "kills 1-4 landed in preparation, consolidation and shear (twice), each after a checkpoint in the stage's middle (attempt $attempt)"
 else
-  fail "kill 3 landed elsewhere than in shear"
-fi
-rows3=0
-[[ -e $r2/timeseries.csv ]] && rows3=$(($(wc -l < "$r2/timeseries.csv") - 1))
-# A few rows on, not many: session 4 must still be in shear when the watcher (10 ms polls) sees
-# them and the next checkpoint, and a fast engine writes several rows between two polls.
-target4=$((rows3 + 4 < 58 ? rows3 + 4 : 58))
-shear_inode=''
-if kill_session 4 1 shear into_shear "$target4"; then
-  pass "kill 4 landed in shear"
-else
-  fail "kill 4 landed elsewhere than in shear"
+  fail "kills missed their stages in three attempts (see the kill lines above)"
 fi
 rc=0
 timeout "$limit" "$dem" study run-case "$study" --case "$case_a" --results R2 --threads 1 \
