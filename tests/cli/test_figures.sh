@@ -589,8 +589,8 @@ else
   fail "report.py --repeat exited with an error: $(tail -n 5 "$work/report-repeat.log")"
 fi
 
-# The committed folders (summary.csv and timeseries/, no study.json; results/paper from a build
-# before replicates): read, n = 1, without writing into them.
+# The committed folders (summary.csv and timeseries/, no study.json; results/paper may be from a
+# build before replicates): read, with their n, without writing into them.
 # The figures of the two are drawn alike (the same reader, the same format): those of paper only.
 touch stamp
 sleep 1
@@ -606,13 +606,19 @@ for name in paper quick; do
       grep -q "fig11_force_chains: not drawn" "committed-$name.log" ||
       fail "figures.py on the committed results/$name: $(tail -n 5 "committed-$name.log")"
   fi
-  # A folder collected before replicates has no cells.csv, and the report says so.
+  # A folder collected before replicates has no cells.csv, and the report says so. The verdicts
+  # carry the replicates' n (the largest replicate number in summary.csv; 1 without the column).
   cells_said=1
   [[ -e $committed/cells.csv ]] || cells_said=0
+  n=$("$python" -c 'import pandas as pd, sys
+s = pd.read_csv(sys.argv[1])
+print(int(s["replicate"].max()) if "replicate" in s else 1)' "$committed/summary.csv")
+  said="(n = $n)"
+  [[ $n -eq 1 ]] && said="not resolved (n = 1"
   if report "$committed" --out "committed-$name.md" --figures "committed-paper" "${extra[@]}" \
-    >> "committed-$name.log" 2>&1 && grep -q "not resolved (n = 1" "committed-$name.md" &&
+    >> "committed-$name.log" 2>&1 && grep -qF "$said" "committed-$name.md" &&
     { [[ $cells_said -eq 1 ]] || grep -q "cells.csv is missing" "committed-$name.md"; }; then
-    pass "the committed results/$name (no study.json, n = 1): report"
+    pass "the committed results/$name (no study.json, n = $n): report"
   else
     fail "report.py on the committed results/$name: $(tail -n 5 "committed-$name.log")"
   fi
