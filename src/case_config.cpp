@@ -218,10 +218,23 @@ CaseConfig load_case(const std::string& path) {
   return parse_case(load_json_file(path), path);
 }
 
+nlohmann::json case_identity_json(nlohmann::json resolved) {
+  if (resolved.is_object()) resolved["max_particle_speed"] = CaseConfig{}.max_particle_speed;
+  return resolved;
+}
+
 nlohmann::json case_identity_json(const CaseConfig& c) {
-  nlohmann::json j = case_to_json(c);
-  j["max_particle_speed"] = CaseConfig{}.max_particle_speed;
-  return j;
+  return case_identity_json(case_to_json(c));
+}
+
+std::string lowered_bound_reason(const nlohmann::json& was, const CaseConfig& c) {
+  const double bound = was.is_object() ? was.value("max_particle_speed", c.max_particle_speed)
+                                       : c.max_particle_speed;
+  if (!(bound > c.max_particle_speed)) return "";
+  return fmt::format(
+      "max_particle_speed: case {} ran with {:g} m/s, and a lower bound ({:g} m/s) cannot apply "
+      "to what already ran; raise it again",
+      c.name, bound, c.max_particle_speed);
 }
 
 nlohmann::json case_to_json(const CaseConfig& c) {

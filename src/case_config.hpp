@@ -81,5 +81,11 @@ nlohmann::json case_to_json(const CaseConfig& c);
 /// finished cases (which passed the lower one). At the default bound the identity is
 /// case_to_json itself, so checkpoints of earlier versions stay resumable.
 nlohmann::json case_identity_json(const CaseConfig& c);
+/// The same of a resolved case as written (config.resolved.json).
+nlohmann::json case_identity_json(nlohmann::json resolved);
+/// Why a case that ran as `was` (its config.resolved.json) cannot go on as `c` although its
+/// identity is the same: a lower max_particle_speed cannot apply to what already ran. Empty if
+/// it can go on.
+std::string lowered_bound_reason(const nlohmann::json& was, const CaseConfig& c);
 
 }  // namespace gs

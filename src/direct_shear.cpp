@@ -654,21 +654,13 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   const fs::path dir(opt.out_dir);
   const int threads = resolve_threads(opt.threads);
   const nlohmann::json resolved = case_to_json(c);
-  const bool resuming = fs::exists(dir / "checkpoint.h5");
-  if (!resuming) {
-    write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
-  } else {
-    // A raised max_particle_speed resumes (case_identity_json); a lowered one cannot apply to
-    // what already ran under the higher one.
-    const nlohmann::json was = read_json_or_null(dir / "config.resolved.json");
-    const double bound = was.is_object() ? was.value("max_particle_speed", c.max_particle_speed)
-                                         : c.max_particle_speed;
-    if (bound > c.max_particle_speed)
-      throw InputError(fmt::format(
-          "{}: max_particle_speed: case {} ran with {:g} m/s; a lower bound ({:g} m/s) cannot "
-          "apply to what already ran: raise it again, or run in a new folder",
-          (dir / "config.resolved.json").string(), c.name, bound, c.max_particle_speed));
-  }
+  // A raised max_particle_speed resumes (case_identity_json); a lowered one is refused.
+  if (fs::exists(dir / "checkpoint.h5"))
+    if (const std::string why =
+            lowered_bound_reason(read_json_or_null(dir / "config.resolved.json"), c);
+        !why.empty())
+      throw InputError(fmt::format("{}: {}, or run in a new folder",
+                                   (dir / "config.resolved.json").string(), why));
 
   StageList stages = direct_shear_stages(c);
   CaseRun run(dir);
@@ -680,12 +672,11 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   o.on_status = opt.on_status;
   o.stop_stage = opt.stop_stage;
   o.stop_advances = opt.stop_advances;
-  // Provenance once the runner has read the checkpoint (with the session count): a damaged
-  // checkpoint leaves the folder as it was.
+  // The resolved case and the provenance once the runner has read the checkpoint (with the
+  // session count): a damaged checkpoint leaves the folder as it was. On a resume under a raised
+  // speed bound, config.resolved.json records the bound checked from now on.
   o.on_start = [&](const StageRunStats& st) {
-    // The checkpoint is accepted: the bound this session checks is the case's from now on.
-    if (resuming && read_json_or_null(dir / "config.resolved.json") != resolved)
-      write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
+    write_file_atomic((dir / "config.resolved.json").string(), resolved.dump(2) + "\n");
     nlohmann::json prov = provenance(threads, opt.command_line);
     prov["sessions"] = st.sessions;
     write_file_atomic((dir / "provenance.json").string(), prov.dump(2) + "\n");

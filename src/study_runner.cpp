@@ -80,21 +80,14 @@ void claim_results_dir(const Study& s, const fs::path& dir, bool write) {
     const nlohmann::json was = read_json_or_null(dir / c.id / "config.resolved.json");
     if (was.is_null()) continue;
     // Only the sanity bound may differ, and only upwards (case_identity_json).
-    nlohmann::json was_identity = was;
-    if (was_identity.is_object())
-      was_identity["max_particle_speed"] = CaseConfig{}.max_particle_speed;
-    if (was_identity != case_identity_json(c.config))
+    if (case_identity_json(was) != case_identity_json(c.config))
       throw InputError(fmt::format(
           "{}: case {} in {} was run with another configuration; remove {} or choose another "
           "--results folder",
           s.file, c.id, dir.string(), (dir / c.id).string()));
-    const double bound = was.value("max_particle_speed", c.config.max_particle_speed);
-    if (bound > c.config.max_particle_speed)
-      throw InputError(fmt::format(
-          "{}: max_particle_speed: case {} in {} ran with {:g} m/s, and a lower bound ({:g} m/s) "
-          "cannot apply to what already ran; raise it again, remove {} or choose another "
-          "--results folder",
-          s.file, c.id, dir.string(), bound, c.config.max_particle_speed, (dir / c.id).string()));
+    if (const std::string why = lowered_bound_reason(was, c.config); !why.empty())
+      throw InputError(fmt::format("{}: {}, remove {} or choose another --results folder", s.file,
+                                   why, (dir / c.id).string()));
   }
   if (!write) return;
   ensure_writable_dir(dir, fmt::format("{}: the results folder", s.file), "--results");

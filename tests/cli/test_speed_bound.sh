@@ -51,6 +51,21 @@ case=coarse-mur0.3
 outputs=(timeseries.csv summary.json final.h5 peak.h5 consolidated.h5 consolidation.csv circles.csv
   porosity_map.csv porosity_profile.csv)
 listing() { (cd "$1" && find . -type f -print0 | sort -z | xargs -0 sha256sum); }
+# refused_unchanged LABEL DIR EXPECT COMMAND...: COMMAND exits 2 with EXPECT in its output and
+# leaves DIR as it was.
+refused_unchanged() {
+  local label=$1 dir=$2 expect=$3 rc=0
+  shift 3
+  listing "$dir" > before.txt
+  timeout "$limit" "$@" > refused.out 2>&1 || rc=$?
+  listing "$dir" > after.txt
+  if [[ $rc -eq 2 ]] && grep -qF -- "$expect" refused.out && cmp -s before.txt after.txt; then
+    pass "$label: exit 2, \"$expect\" in the message, $dir unchanged"
+  else
+    fail "$label: exit code $rc (expected 2), $dir unchanged: $(cmp -s before.txt after.txt &&
+      echo yes || echo no); $(cat refused.out)"
+  fi
+}
 bound_of() {
   /usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["max_particle_speed"])' "$1"
 }
@@ -101,17 +116,8 @@ else
 fi
 
 # Lowered under cases that ran: refused, nothing touched.
-listing R > before.txt
-rc=0
-timeout "$limit" "$dem" study run low.json --results R --jobs 1 --threads 1 --quiet \
-  > again.out 2> again.err || rc=$?
-listing R > after.txt
-if [[ $rc -eq 2 ]] && grep -q "low.json: max_particle_speed: case" again.err \
-  && cmp -s before.txt after.txt; then
-  pass "lowered to 0.3 m/s: study run exits 2 naming the file and max_particle_speed; R unchanged"
-else
-  fail "lowered: exit code $rc (expected 2), R unchanged: $(cmp -s before.txt after.txt && echo yes || echo no); $(cat again.err)"
-fi
+refused_unchanged "study run lowered to 0.3 m/s" R "low.json: max_particle_speed: case" \
+  "$dem" study run low.json --results R --jobs 1 --threads 1 --quiet
 
 # The same for `dem run` in a case folder: stopped, resumed under a raised bound, a lower refused.
 /usr/bin/python3 - "REF/$case/config.resolved.json" << 'EOF'
@@ -133,16 +139,8 @@ if [[ $rc -eq 0 ]] && cmp -s D/summary.json "REF/$case/summary.json" \
 else
   fail "dem run resumed at 1 m/s: exit code $rc, or outputs differ from the reference"
 fi
-listing D > before_d.txt
-rc=0
-timeout "$limit" "$dem" run case_low.json --out D --threads 1 --quiet > run_again.out 2>&1 || rc=$?
-listing D > after_d.txt
-if [[ $rc -eq 2 ]] && grep -q "config.resolved.json: max_particle_speed" run_again.out \
-  && cmp -s before_d.txt after_d.txt; then
-  pass "dem run lowered to 0.3 m/s in the folder: exit 2 naming config.resolved.json and the key; D unchanged"
-else
-  fail "dem run lowered: exit code $rc (expected 2); $(cat run_again.out)"
-fi
+refused_unchanged "dem run lowered to 0.3 m/s in the folder" D \
+  "config.resolved.json: max_particle_speed" "$dem" run case_low.json --out D --threads 1 --quiet
 
 [[ $failures -eq 0 ]] || { echo "$failures check(s) failed" >&2; exit 1; }
 echo "all checks passed"
