@@ -289,11 +289,13 @@ def curves_figure(grid, column, ylabel, title, mark_peak=False):
     fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 4.0), sharey=True, squeeze=False,
                              layout="constrained")
     colors = mu_colors(grid.mus)
+    panels_drawn = []
     for ax, sample in zip(axes[0], grid.samples):
         drawn = 0
         for mu in grid.mus:
             curves = replicate_curves(grid.res, grid.cells.get((sample, mu), []), column)
             drawn += draw_cell_curves(ax, curves, colors[mu], mu_label(mu), mark_peak)
+        panels_drawn.append(drawn > 0)
         if drawn == 0:
             empty_panel(ax, "no data")
         ax.set_title(sample_label(sample))
@@ -301,6 +303,7 @@ def curves_figure(grid, column, ylabel, title, mark_peak=False):
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(fontsize=7, loc="best")
+    label_shared_y(axes[0], panels_drawn)
     axes[0][0].set_ylabel(ylabel)
     suptitle(fig, title)
     return fig
@@ -402,6 +405,7 @@ def generic_curves_figure(res, column, ylabel, title):
     fig, axes = plt.subplots(1, len(panels), figsize=(4.0 * len(panels), 4.0), sharey=True,
                              squeeze=False, layout="constrained")
     cells = res.cells()
+    panels_drawn = []
     for ax, pv in zip(axes[0], panels):
         sub = cells if pv is None else cells[cells[first.parameter] == pv]
         cmap = plt.get_cmap("viridis")
@@ -410,6 +414,7 @@ def generic_curves_figure(res, column, ylabel, title):
             color = cmap(0.9 * i / max(len(sub) - 1, 1))
             curves = replicate_curves(res, row.cases, column)
             drawn += draw_cell_curves(ax, curves, color, combo_label(res, row, others))
+        panels_drawn.append(drawn > 0)
         if not drawn:
             empty_panel(ax, "no data")
         if pv is not None:
@@ -418,6 +423,7 @@ def generic_curves_figure(res, column, ylabel, title):
         ax.grid(alpha=0.3)
         if drawn:
             ax.legend(fontsize=7, loc="best")
+    label_shared_y(axes[0], panels_drawn)
     axes[0][0].set_ylabel(ylabel)
     suptitle(fig, title)
     return fig
@@ -452,9 +458,20 @@ def label_grid(study, axes, polar=False):
 def empty_panel(ax, text="no data"):
     """Marks a panel whose case or file is missing (a note says which on stdout)."""
     if ax.name != "polar":  # polar panels keep their angle labels, so that the grid stays aligned
-        ax.set_xticks([])
-    ax.set_yticks([])
+        ax.tick_params(axis="x", bottom=False, labelbottom=False)
+    if ax.name == "polar":
+        ax.set_yticks([])
+    else:  # only this panel's ticks: set_yticks would clear those of the panels it shares y with
+        ax.tick_params(axis="y", left=False, labelleft=False)
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
+
+
+def label_shared_y(axes, drawn):
+    """With sharey, only the leftmost panel has tick labels; when panels are empty, each panel
+    with data whose left neighbour is empty (or that is the first) shows them instead."""
+    for i, ax in enumerate(axes):
+        if drawn[i]:
+            ax.tick_params(axis="y", labelleft=i == 0 or not drawn[i - 1])
 
 
 class NotDrawn(Exception):

@@ -269,6 +269,30 @@ fig11_force_chains 1080 420
 fig12_fabric_roses 840 510
 fig13_porosity_maps 1080 420
 EOF
+# Panels sharing their y axis, the first without data (a study still running): the first panel
+# with data keeps its tick labels (an empty panel once cleared the shared ticks of all of them).
+if msg=$("$python" - "$src/scripts" 2>&1 << 'EOF'
+import sys
+sys.path.insert(0, sys.argv[1])
+import figures
+fig, axes = figures.plt.subplots(1, 3, sharey=True, squeeze=False)
+figures.empty_panel(axes[0][0])
+for ax in axes[0][1:]:
+    ax.plot([0.0, 1.0], [10.0, 90.0])
+figures.label_shared_y(axes[0], [False, True, True])
+fig.canvas.draw()
+def shown(ax):
+    return [t.get_text() for t in ax.get_yticklabels() if t.get_visible() and t.get_text()]
+labels = [shown(ax) for ax in axes[0]]
+if labels[0] or not labels[1] or labels[2] or len(axes[0][1].get_yticks()) < 2:
+    sys.exit(f"y tick labels per panel: {labels}")
+print(f"labels {labels[1]} on the second panel only")
+EOF
+); then
+  pass "shared y axis with an empty first panel: $msg"
+else
+  fail "shared y axis with an empty first panel: $msg"
+fi
 if report "$R" > report-rep.log 2>&1; then
   pass "report.py on the replicate study"
 else
