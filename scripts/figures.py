@@ -457,11 +457,10 @@ def label_grid(study, axes, polar=False):
 
 def empty_panel(ax, text="no data"):
     """Marks a panel whose case or file is missing (a note says which on stdout)."""
-    if ax.name != "polar":  # polar panels keep their angle labels, so that the grid stays aligned
-        ax.tick_params(axis="x", bottom=False, labelbottom=False)
-    if ax.name == "polar":
+    if ax.name == "polar":  # polar panels keep their angle labels, so that the grid stays aligned
         ax.set_yticks([])
     else:  # only this panel's ticks: set_yticks would clear those of the panels it shares y with
+        ax.tick_params(axis="x", bottom=False, labelbottom=False)
         ax.tick_params(axis="y", left=False, labelleft=False)
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", color="0.4")
 
