@@ -35,8 +35,9 @@ add_library(granshear_warnings INTERFACE)
 target_compile_options(granshear_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                                                     -Wno-sign-conversion)
 
-# Floating-point: no contraction into FMA, so that every code path (vectorised or not, any thread
-# count) rounds the same way and results are bitwise reproducible.
+# Floating-point: no contraction into FMA by the compiler, so that every code path (vectorised or
+# not, any thread count) rounds the same way and results are bitwise reproducible; the engine's
+# fused multiply-adds are explicit (std::fma and its vector intrinsics at the same places).
 add_library(granshear_fp INTERFACE)
 target_compile_options(granshear_fp INTERFACE -ffp-contract=off -fno-math-errno)
 if(GRANSHEAR_NATIVE)

@@ -88,16 +88,20 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
   const double fn = c.kn * delta;
   out.normal_force = fn;
 
-  // Shear spring, incremental along the current tangent.
-  const double vt = dot(dv, t) - (wi * ri + wj * rj);
+  // Shear spring, incremental along the current tangent. Fused multiply-adds only where exchanging
+  // i and j (the list's order of a pair follows the particle order, which changes with every
+  // reordering) gives the same bits with the signs flipped: w_i R_i + w_j R_j stays a sum of two
+  // rounded products, since fma(w_i, R_i, w_j R_j) rounds differently from fma(w_j, R_j, w_i R_i).
+  const double vt = std::fma(dv.x, t.x, dv.y * t.y) - (wi * ri + wj * rj);
   const double du = vt * dt;  // relative shear displacement increment [m]
   const double fs_old = h.shear_force;
-  const double fs_trial = fs_old - c.ks * du;
+  const double fs_trial = std::fma(-c.ks, du, fs_old);
   const double fs_max = c.mu * fn;
   const double fs = clamp_abs(fs_trial, fs_max);
   const bool sliding = fs != fs_trial;
   // Slip dissipation: work done on the spring minus its stored-energy change.
-  const double e_slip = -0.5 * (fs_old + fs) * du - (fs * fs - fs_old * fs_old) * c.half_inv_ks;
+  const double e_slip =
+      std::fma(-0.5 * (fs_old + fs), du, -(std::fma(fs, fs, -(fs_old * fs_old)) * c.half_inv_ks));
   out.slip_energy = sliding ? e_slip : 0.0;
   h.shear_force = fs;
 
@@ -107,11 +111,11 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
     const double kr = c.ks * rbar * rbar;
     const double dtheta = (wi - wj) * dt;
     const double m_old = h.moment;
-    const double m_trial = m_old - kr * dtheta;
+    const double m_trial = std::fma(-kr, dtheta, m_old);
     const double m_max = c.mur * rbar * fn;
     m = clamp_abs(m_trial, m_max);
-    const double e_roll =
-        -0.5 * (m_old + m) * dtheta - (m * m - m_old * m_old) * c.half_inv_ks * inv_rbar2;
+    const double e_roll = std::fma(-0.5 * (m_old + m), dtheta,
+                                   -(std::fma(m, m, -(m_old * m_old)) * c.half_inv_ks * inv_rbar2));
     out.rolling_energy = m != m_trial ? e_roll : 0.0;
     h.moment = m;
   }
@@ -128,9 +132,10 @@ inline ContactResult evaluate_contact(const ContactConstants& c, Vec2 n, double 
     out.dashpot_torque = fds;
   }
 
-  out.force_on_j = fn_total * n + fs_total * t;
-  out.torque_i = -ri * fs_total + m;
-  out.torque_j = -rj * fs_total - m;
+  out.force_on_j =
+      Vec2{std::fma(fn_total, n.x, fs_total * t.x), std::fma(fn_total, n.y, fs_total * t.y)};
+  out.torque_i = std::fma(-ri, fs_total, m);
+  out.torque_j = std::fma(-rj, fs_total, -m);
   return out;
 }
 

@@ -33,29 +33,30 @@ void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, 
     const double mg = gravity ? d.grav_density * r * r : 0.0;
     const double gx = mg * g.x, gy = mg * g.y;
     // Contact forces: the exact fixed-point sums of the pair and wall contacts.
-    const double fxq = static_cast<double>(d.acc[4 * q]) * d.q_force + gx;
-    const double fyq = static_cast<double>(d.acc[4 * q + 1]) * d.q_force + gy;
+    const double fxq = std::fma(static_cast<double>(d.acc[4 * q]), d.q_force, gx);
+    const double fyq = std::fma(static_cast<double>(d.acc[4 * q + 1]), d.q_force, gy);
     const double tqq = static_cast<double>(d.acc[4 * q + 2]) * d.q_torque;
     const double vx0 = rc[kRecVx], vy0 = rc[kRecVy], w0 = rc[kRecW];
     const double dfx = -alpha * std::fabs(fxq) * sgn(vx0);
     const double dfy = -alpha * std::fabs(fyq) * sgn(vy0);
     const double dtq = -alpha * std::fabs(tqq) * sgn(w0);
-    const double vx1 = vx0 + (fxq + dfx) * rc[kRecInvM] * dt;
-    const double vy1 = vy0 + (fyq + dfy) * rc[kRecInvM] * dt;
-    const double w1 = w0 + (tqq + dtq) * rc[kRecInvI] * dt;
-    const double x1 = rc[kRecX] + vx1 * dt, y1 = rc[kRecY] + vy1 * dt;
+    const double vx1 = std::fma((fxq + dfx) * rc[kRecInvM], dt, vx0);
+    const double vy1 = std::fma((fyq + dfy) * rc[kRecInvM], dt, vy0);
+    const double w1 = std::fma((tqq + dtq) * rc[kRecInvI], dt, w0);
+    const double x1 = std::fma(vx1, dt, rc[kRecX]), y1 = std::fma(vy1, dt, rc[kRecY]);
     rc[kRecX] = x1;
     rc[kRecY] = y1;
     rc[kRecVx] = vx1;
     rc[kRecVy] = vy1;
     rc[kRecW] = w1;
-    d.theta[q] += w1 * dt;
+    d.theta[q] = std::fma(w1, dt, d.theta[q]);
     // Work of the damping and gravity forces over the step with the mean velocity, which
     // makes the kinetic-energy balance of the centred scheme exact.
-    e_damp[q - lo] = -(dfx * (vx0 + vx1) + dfy * (vy0 + vy1) + dtq * (w0 + w1)) * 0.5 * dt;
-    if (gravity) e_grav[q - lo] = (gx * (vx0 + vx1) + gy * (vy0 + vy1)) * 0.5 * dt;
+    e_damp[q - lo] =
+        std::fma(dtq, w0 + w1, std::fma(dfx, vx0 + vx1, dfy * (vy0 + vy1))) * -0.5 * dt;
+    if (gravity) e_grav[q - lo] = std::fma(gx, vx0 + vx1, gy * (vy0 + vy1)) * 0.5 * dt;
     const double ddx = x1 - d.x_ref[q], ddy = y1 - d.y_ref[q];
-    const double dd = ddx * ddx + ddy * ddy;
+    const double dd = std::fma(ddx, ddx, ddy * ddy);
     m2 = m2 > dd ? m2 : dd;
   }
   d2max = m2;
@@ -111,8 +112,8 @@ void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, do
   const Vec2 g = d.g;
   const bool gravity = g.x != 0.0 || g.y != 0.0;
   const __m512d dt = _mm512_set1_pd(d.dt), half = _mm512_set1_pd(0.5);
+  const __m512d minus_half = _mm512_set1_pd(-0.5);
   const __m512d neg_alpha = _mm512_set1_pd(-d.alpha);
-  const __m512d sign = _mm512_set1_pd(-0.0);
   const __m512d qf = _mm512_set1_pd(d.q_force), qt = _mm512_set1_pd(d.q_torque);
   const __m512d gxv = _mm512_set1_pd(g.x), gyv = _mm512_set1_pd(g.y);
   const __m512d gd = _mm512_set1_pd(d.grav_density);
@@ -143,36 +144,33 @@ void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, do
       gx = _mm512_mul_pd(mg, gxv);
       gy = _mm512_mul_pd(mg, gyv);
     }
-    const __m512d fxq = _mm512_add_pd(_mm512_mul_pd(ifx, qf), gx);
-    const __m512d fyq = _mm512_add_pd(_mm512_mul_pd(ify, qf), gy);
+    const __m512d fxq = _mm512_fmadd_pd(ifx, qf, gx);
+    const __m512d fyq = _mm512_fmadd_pd(ify, qf, gy);
     const __m512d tqq = _mm512_mul_pd(itq, qt);
     const __m512d vx0 = r[kRecVx], vy0 = r[kRecVy], w0 = r[kRecW];
     const __m512d dfx = _mm512_mul_pd(_mm512_mul_pd(neg_alpha, abs8(fxq)), sgn8(vx0));
     const __m512d dfy = _mm512_mul_pd(_mm512_mul_pd(neg_alpha, abs8(fyq)), sgn8(vy0));
     const __m512d dtq = _mm512_mul_pd(_mm512_mul_pd(neg_alpha, abs8(tqq)), sgn8(w0));
     const __m512d vx1 =
-        _mm512_add_pd(vx0, _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(fxq, dfx), r[kRecInvM]), dt));
+        _mm512_fmadd_pd(_mm512_mul_pd(_mm512_add_pd(fxq, dfx), r[kRecInvM]), dt, vx0);
     const __m512d vy1 =
-        _mm512_add_pd(vy0, _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(fyq, dfy), r[kRecInvM]), dt));
-    const __m512d w1 =
-        _mm512_add_pd(w0, _mm512_mul_pd(_mm512_mul_pd(_mm512_add_pd(tqq, dtq), r[kRecInvI]), dt));
-    const __m512d x1 = _mm512_add_pd(r[kRecX], _mm512_mul_pd(vx1, dt));
-    const __m512d y1 = _mm512_add_pd(r[kRecY], _mm512_mul_pd(vy1, dt));
+        _mm512_fmadd_pd(_mm512_mul_pd(_mm512_add_pd(fyq, dfy), r[kRecInvM]), dt, vy0);
+    const __m512d w1 = _mm512_fmadd_pd(_mm512_mul_pd(_mm512_add_pd(tqq, dtq), r[kRecInvI]), dt, w0);
+    const __m512d x1 = _mm512_fmadd_pd(vx1, dt, r[kRecX]);
+    const __m512d y1 = _mm512_fmadd_pd(vy1, dt, r[kRecY]);
     const __m512d th = _mm512_loadu_pd(d.theta + q);
-    _mm512_storeu_pd(d.theta + q, _mm512_add_pd(th, _mm512_mul_pd(w1, dt)));
+    _mm512_storeu_pd(d.theta + q, _mm512_fmadd_pd(w1, dt, th));
     const __m512d sx = _mm512_add_pd(vx0, vx1), sy = _mm512_add_pd(vy0, vy1);
     const __m512d sw = _mm512_add_pd(w0, w1);
-    const __m512d work = _mm512_add_pd(
-        _mm512_add_pd(_mm512_mul_pd(dfx, sx), _mm512_mul_pd(dfy, sy)), _mm512_mul_pd(dtq, sw));
-    _mm512_storeu_pd(e_damp + (q - lo),
-                     _mm512_mul_pd(_mm512_mul_pd(_mm512_xor_pd(work, sign), half), dt));
+    const __m512d work = _mm512_fmadd_pd(dtq, sw, _mm512_fmadd_pd(dfx, sx, _mm512_mul_pd(dfy, sy)));
+    _mm512_storeu_pd(e_damp + (q - lo), _mm512_mul_pd(_mm512_mul_pd(work, minus_half), dt));
     if (gravity) {
-      const __m512d gwork = _mm512_add_pd(_mm512_mul_pd(gx, sx), _mm512_mul_pd(gy, sy));
+      const __m512d gwork = _mm512_fmadd_pd(gx, sx, _mm512_mul_pd(gy, sy));
       _mm512_storeu_pd(e_grav + (q - lo), _mm512_mul_pd(_mm512_mul_pd(gwork, half), dt));
     }
     const __m512d ddx = _mm512_sub_pd(x1, _mm512_loadu_pd(d.x_ref + q));
     const __m512d ddy = _mm512_sub_pd(y1, _mm512_loadu_pd(d.y_ref + q));
-    const __m512d dd = _mm512_add_pd(_mm512_mul_pd(ddx, ddx), _mm512_mul_pd(ddy, ddy));
+    const __m512d dd = _mm512_fmadd_pd(ddx, ddx, _mm512_mul_pd(ddy, ddy));
     m2 = _mm512_max_pd(dd, m2);  // max(m2, dd) as the scalar's m2 > dd ? m2 : dd for non-NaN
     r[kRecX] = x1;
     r[kRecY] = y1;

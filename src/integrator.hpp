@@ -7,8 +7,10 @@
 // per particle: (x, y, r, 1/m, v_x, v_y, omega, 1/I). The integration reads and rewrites them in
 // place (no second copy of the state to keep in step). Two implementations give the same bits: a
 // scalar loop and an AVX-512 one (eight particles per instruction, the records transposed in
-// registers); both evaluate the same operations in the same order (no FMA: the build disables
-// contraction).
+// registers); both evaluate the same operations in the same order, with a fused multiply-add
+// exactly where the scalar code calls std::fma (the build disables contraction, so the compiler
+// adds no others).
+#include <cmath>
 #include <cstdint>
 
 #include "vec2.hpp"
@@ -49,8 +51,8 @@ inline void net_force(const IntegrateData& d, std::int64_t q, double& fx, double
   const double r = d.rec[kRecordSize * q + kRecR];
   const bool gravity = d.g.x != 0.0 || d.g.y != 0.0;
   const double mg = gravity ? d.grav_density * r * r : 0.0;
-  fx = static_cast<double>(d.acc[4 * q]) * d.q_force + mg * d.g.x;
-  fy = static_cast<double>(d.acc[4 * q + 1]) * d.q_force + mg * d.g.y;
+  fx = std::fma(static_cast<double>(d.acc[4 * q]), d.q_force, mg * d.g.x);
+  fy = std::fma(static_cast<double>(d.acc[4 * q + 1]), d.q_force, mg * d.g.y);
   t = static_cast<double>(d.acc[4 * q + 2]) * d.q_torque;
 }
 

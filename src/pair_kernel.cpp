@@ -77,7 +77,7 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
     const double* __restrict pj = d.rec + kRecordSize * static_cast<std::size_t>(j);
     const double dx = pj[kRecX] - pi[kRecX], dy = pj[kRecY] - pi[kRecY];
     const double rsum = pi[kRecR] + pj[kRecR];
-    const double d2 = dx * dx + dy * dy;
+    const double d2 = std::fma(dx, dx, dy * dy);
     if (d2 > rsum * rsum || d2 == 0.0) {
       // Not touching: no force, and the history is reset. Energy left in the shear and rolling
       // springs of a contact that just opened is lost to friction.
@@ -152,11 +152,9 @@ inline void load_records(const double* rec, const std::int32_t* idx, int c, __m5
 }
 
 // Each line below is the vector form of one line of pair_forces_scalar/evaluate_contact, with the
-// same operands in the same order (no FMA: the build disables contraction), so every lane rounds
-// as the scalar code does. Comparisons use the predicates that treat NaN as the scalar code does.
-// Each line below is the vector form of one line of pair_forces_scalar/evaluate_contact, with the
-// same operands in the same order (no FMA: the build disables contraction), so every lane rounds
-// as the scalar code does. Comparisons use the predicates that treat NaN as the scalar code does.
+// same operands in the same order and a fused multiply-add exactly where those call std::fma (the
+// build disables contraction, so there are no others), so every lane rounds as the scalar code
+// does. Comparisons use the predicates that treat NaN as the scalar code does.
 
 /// One group of eight consecutive contacts through the stages of the loop (see simd_range).
 struct Group {
@@ -192,7 +190,7 @@ inline void stage_geometry(const PairKernelData& d, const Consts& c, std::int32_
   g.dx = _mm512_sub_pd(g.xj, g.xi);
   g.dy = _mm512_sub_pd(g.yj, g.yi);
   g.rsum = _mm512_add_pd(g.ri, g.rj);
-  g.d2 = _mm512_add_pd(_mm512_mul_pd(g.dx, g.dx), _mm512_mul_pd(g.dy, g.dy));
+  g.d2 = _mm512_fmadd_pd(g.dx, g.dx, _mm512_mul_pd(g.dy, g.dy));
   // touching = !(d2 > rsum^2 || d2 == 0)
   g.touch =
       _mm512_mask_cmp_pd_mask(_mm512_cmp_pd_mask(g.d2, _mm512_mul_pd(g.rsum, g.rsum), _CMP_NGT_UQ),
@@ -226,38 +224,37 @@ inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, 
   const __m512d tx = _mm512_xor_pd(ny, sign), ty = nx;  // t = perp(n) = (-n_y, n_x)
   const __m512d dvx = _mm512_sub_pd(vxj, vxi), dvy = _mm512_sub_pd(vyj, vyi);
   // vt = dot(dv, t) - (wi ri + wj rj); du = vt dt
-  const __m512d vt = _mm512_sub_pd(_mm512_add_pd(_mm512_mul_pd(dvx, tx), _mm512_mul_pd(dvy, ty)),
+  const __m512d vt = _mm512_sub_pd(_mm512_fmadd_pd(dvx, tx, _mm512_mul_pd(dvy, ty)),
                                    _mm512_add_pd(_mm512_mul_pd(wi, ri), _mm512_mul_pd(wj, rj)));
   const __m512d du = _mm512_mul_pd(vt, dt);
-  const __m512d fs_trial = _mm512_sub_pd(fs_old, _mm512_mul_pd(c.ks, du));
+  const __m512d fs_trial = _mm512_fnmadd_pd(c.ks, du, fs_old);
   const __m512d fs_max = _mm512_mul_pd(c.mu, fnv);
   // clamp_abs: std::min(std::max(x, -m), m)
   const __m512d fs = _mm512_min_pd(fs_max, _mm512_max_pd(_mm512_xor_pd(fs_max, sign), fs_trial));
   const __mmask8 sliding = _mm512_cmp_pd_mask(fs, fs_trial, _CMP_NEQ_UQ);
-  const __m512d e_s = _mm512_sub_pd(
-      _mm512_mul_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(fs_old, fs)), du),
-      _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(fs, fs), _mm512_mul_pd(fs_old, fs_old)), hik));
+  const __m512d e_s =
+      _mm512_fmsub_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(fs_old, fs)), du,
+                      _mm512_mul_pd(_mm512_fmsub_pd(fs, fs, _mm512_mul_pd(fs_old, fs_old)), hik));
   __m512d m = zero, e_r = zero, m_store = m_old;
   if constexpr (Rolling) {
     const __m512d rb = _mm512_maskz_loadu_pd(valid, d.rbar + k);
     const __m512d kr = _mm512_mul_pd(_mm512_mul_pd(c.ks, rb), rb);
     const __m512d dtheta = _mm512_mul_pd(_mm512_sub_pd(wi, wj), dt);
-    const __m512d m_trial = _mm512_sub_pd(m_old, _mm512_mul_pd(kr, dtheta));
+    const __m512d m_trial = _mm512_fnmadd_pd(kr, dtheta, m_old);
     const __m512d m_max = _mm512_mul_pd(_mm512_mul_pd(c.mur, rb), fnv);
     m = _mm512_min_pd(m_max, _mm512_max_pd(_mm512_xor_pd(m_max, sign), m_trial));
-    const __m512d e = _mm512_sub_pd(
-        _mm512_mul_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(m_old, m)), dtheta),
-        _mm512_mul_pd(
-            _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(m, m), _mm512_mul_pd(m_old, m_old)), hik),
-            irb2));
+    const __m512d e = _mm512_fmsub_pd(
+        _mm512_mul_pd(minus_half, _mm512_add_pd(m_old, m)), dtheta,
+        _mm512_mul_pd(_mm512_mul_pd(_mm512_fmsub_pd(m, m, _mm512_mul_pd(m_old, m_old)), hik),
+                      irb2));
     e_r = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(m, m_trial, _CMP_NEQ_UQ), e);
     m_store = m;
   }
   // force on j = fn n + fs t; torques -ri fs + m on i, -rj fs - m on j
-  g.fx = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(fnv, nx), _mm512_mul_pd(fs, tx)));
-  g.fy = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(fnv, ny), _mm512_mul_pd(fs, ty)));
-  g.ti = _mm512_maskz_mov_pd(touch, _mm512_add_pd(_mm512_mul_pd(_mm512_xor_pd(ri, sign), fs), m));
-  g.tj = _mm512_maskz_mov_pd(touch, _mm512_sub_pd(_mm512_mul_pd(_mm512_xor_pd(rj, sign), fs), m));
+  g.fx = _mm512_maskz_mov_pd(touch, _mm512_fmadd_pd(fnv, nx, _mm512_mul_pd(fs, tx)));
+  g.fy = _mm512_maskz_mov_pd(touch, _mm512_fmadd_pd(fnv, ny, _mm512_mul_pd(fs, ty)));
+  g.ti = _mm512_maskz_mov_pd(touch, _mm512_fnmadd_pd(ri, fs, m));
+  g.tj = _mm512_maskz_mov_pd(touch, _mm512_fnmsub_pd(rj, fs, m));
   g.fs_new = _mm512_maskz_mov_pd(touch, fs);
   g.m_new = _mm512_maskz_mov_pd(touch, m_store);
   g.fn = _mm512_maskz_mov_pd(touch, fnv);

@@ -232,6 +232,35 @@ TEST(PairKernel, ScalarLoopSumsForcesAsEvaluateContact) {
   }
 }
 
+TEST(PairKernel, ExchangingIAndJChangesNoBit) {
+  // Which particle of a pair is i follows the storage order, and a reordering of the particles
+  // exchanges them: the law must give the same forces with i and j exchanged (n, t and the
+  // rolling moment change sign, the shear force along t does not), bit for bit, or the
+  // trajectory would depend on when the particles were last reordered. Both implementations,
+  // several steps so that the updated history is fed back in.
+  for (const bool simd : {false, true}) {
+    if (simd && !pair_simd_available()) continue;
+    Scene a = random_scene(2000, 1500, 5);
+    Scene b = a;
+    std::swap(b.ci, b.cj);
+    for (double& m : b.moment) m = -m;
+    const PairKernelData da = bind(a, true), db = bind(b, true);
+    const auto nc = static_cast<std::int32_t>(a.ci.size());
+    for (int step = 0; step < 3; ++step) {
+      const PairEnergy ea = simd ? pair_forces_simd(da, 0, nc) : pair_forces_scalar(da, 0, nc);
+      const PairEnergy eb = simd ? pair_forces_simd(db, 0, nc) : pair_forces_scalar(db, 0, nc);
+      ASSERT_TRUE(same_bits(ea.slip, eb.slip)) << simd;
+      ASSERT_TRUE(same_bits(ea.rolling, eb.rolling)) << simd;
+    }
+    EXPECT_GT(std::count_if(a.fn.begin(), a.fn.end(), [](double f) { return f > 0; }), nc / 3);
+    EXPECT_TRUE(same_bits(a.acc, b.acc)) << "forces and torques, simd " << simd;
+    EXPECT_TRUE(same_bits(a.fs, b.fs)) << simd;
+    EXPECT_TRUE(same_bits(a.fn, b.fn)) << simd;
+    // The moments with the opposite sign (an opened contact's reset moment is +0 in both).
+    for (std::size_t k = 0; k < a.moment.size(); ++k) ASSERT_EQ(a.moment[k], -b.moment[k]) << k;
+  }
+}
+
 TEST(PairKernel, FixedPointQuantaFollowTheLargestContactForce) {
   // F_max = k_n 2 R_max lies in [2^54, 2^55) quanta; the torque quantum follows F_max R_max.
   for (const double kn : {1.5e8, 1e5, 3e11}) {
