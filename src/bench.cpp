@@ -30,8 +30,9 @@ double process_cpu_seconds() {
 // The time step safety factor: the cases' default before it became 0.45 (docs/timestep.md), kept
 // so that the rows of results/bench stay comparable.
 constexpr double kSafety = 0.3;
-constexpr double kStress = 150e3;      // [Pa]
-constexpr double kShearSpeed = 0.005;  // [m/s]
+constexpr double kStress = 150e3;         // [Pa]
+constexpr double kShearSpeed = 0.005;     // [m/s]
+constexpr std::int64_t kChunkSteps = 50;  // steps per timed chunk (see run_bench)
 constexpr std::uint64_t kSeed = 20261213;
 
 /// The standard workload as a case: the fine sand (0.175-0.35 mm, uniform by mass) in the paper's
@@ -84,7 +85,15 @@ int run_bench(const BenchOptions& opt) {
   const std::int64_t builds0 = sim.neighbor_builds();
   const auto t0 = std::chrono::steady_clock::now();
   const double cpu0 = process_cpu_seconds();
-  sim.run(opt.steps);
+  // Timed in chunks (the same trajectory as one run): the host's speed drifts within seconds, and
+  // the fastest chunks show what the code does when the core is not shared.
+  std::vector<double> chunk_sec;
+  for (std::int64_t done = 0; done < opt.steps; done += kChunkSteps) {
+    const auto c0 = std::chrono::steady_clock::now();
+    sim.run(std::min<std::int64_t>(kChunkSteps, opt.steps - done));
+    chunk_sec.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count());
+  }
   const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu = process_cpu_seconds() - cpu0;
   const std::size_t n = sim.particles().size();
@@ -120,6 +129,16 @@ int run_bench(const BenchOptions& opt) {
   // to others; the process's CPU time does not (with several threads it includes their
   // spinning at the barriers).
   fmt::print(stderr, "CPU time [ns/particle-step, all threads]: {:.2f}\n", cpu * per);
+  if (opt.steps >= 10 * kChunkSteps) {
+    // Whole chunks only (the last one may be short).
+    std::vector<double> c(chunk_sec.begin(), chunk_sec.begin() + opt.steps / kChunkSteps);
+    std::sort(c.begin(), c.end());
+    const double cper = 1e9 / (static_cast<double>(n) * static_cast<double>(kChunkSteps));
+    fmt::print(stderr,
+               "chunks of {} steps [ns/particle-step]: fastest tenth {:.2f}, median {:.2f}, "
+               "slowest {:.2f}\n",
+               kChunkSteps, c[c.size() / 10] * cper, c[c.size() / 2] * cper, c.back() * cper);
+  }
   if (opt.phased)
     fmt::print(stderr,
                "phases [ns/particle-step]: neighbour {:.2f}, ball-ball {:.2f}, walls+servo {:.2f}, "
