@@ -33,8 +33,11 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 
+# The fast shear of the tiny box kicks the odd rattler above the default 1 m/s speed limit (as in
+# studies/quick.json): at 200 kPa and mu_r 0.4 one did at 1.16 m/s.
 base='"base": {
     "box": {"length": 0.008, "height": 0.004, "extension_length": 0.001},
+    "max_particle_speed": 10.0,
     "shear": {"speed": 0.05, "displacement": 0.0006},
     "preparation": {"steps_per_increment": 3000, "max_equilibrium_steps": 20000},
     "consolidation": {"min_steps": 4000, "max_steps": 100000},
