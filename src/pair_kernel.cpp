@@ -206,9 +206,15 @@ inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, 
   const __m512d fs_old = _mm512_maskz_loadu_pd(valid, d.fs + k);
   const __m512d m_old = _mm512_maskz_loadu_pd(valid, d.moment + k);
   const __m512d irb2 = _mm512_maskz_loadu_pd(valid, d.inv_rbar2 + k);
-  // Energy of the springs of contacts that opened: f0^2 / (2 ks), m0^2 / (2 ks rbar^2).
-  const __m512d open_slip = _mm512_mul_pd(_mm512_mul_pd(fs_old, fs_old), hik);
-  const __m512d open_roll = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(m_old, m_old), hik), irb2);
+  // Energy of the springs of contacts that opened: f0^2 / (2 ks), m0^2 / (2 ks rbar^2), only
+  // where an open lane has a spring (elsewhere it is 0, and the touching lanes do not use it).
+  const __mmask8 open = valid & static_cast<__mmask8>(~touch);
+  __m512d open_slip = zero, open_roll = zero;
+  if (_mm512_mask_cmp_pd_mask(open, fs_old, zero, _CMP_NEQ_UQ) |
+      _mm512_mask_cmp_pd_mask(open, m_old, zero, _CMP_NEQ_UQ)) {
+    open_slip = _mm512_mul_pd(_mm512_mul_pd(fs_old, fs_old), hik);
+    open_roll = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(m_old, m_old), hik), irb2);
+  }
   g.fx = g.fy = g.ti = g.tj = g.fs_new = g.m_new = g.fn = zero;
   g.slip = open_slip;
   g.roll = open_roll;
