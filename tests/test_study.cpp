@@ -38,17 +38,17 @@ std::string error_of(const nlohmann::json& j) {
   return "";
 }
 
-TEST(Study, PaperMatrixExpandsToFifteenCellsOfThreeReplicatesWithReadableIds) {
+TEST(Study, PaperMatrixExpandsToFifteenCellsOfFiveReplicatesWithReadableIds) {
   const Study s = load_study(std::string(GRANSHEAR_SOURCE_DIR) + "/studies/paper.json");
-  ASSERT_EQ(s.cases.size(), 45u);
+  ASSERT_EQ(s.cases.size(), 75u);
   EXPECT_EQ(s.cases[0].id, "fine-mur0");
   EXPECT_EQ(s.cases[1].id, "fine-mur0-rep2");
-  EXPECT_EQ(s.cases[2].id, "fine-mur0-rep3");
-  EXPECT_EQ(s.cases[3].id, "fine-mur0.1");
-  EXPECT_EQ(s.cases.back().id, "sample3-mur0.4-rep3");
+  EXPECT_EQ(s.cases[4].id, "fine-mur0-rep5");
+  EXPECT_EQ(s.cases[5].id, "fine-mur0.1");
+  EXPECT_EQ(s.cases.back().id, "sample3-mur0.4-rep5");
   // The replicates of a cell take the sample's seed and the next ones.
-  EXPECT_EQ(s.cases[0].config.specimen.seed + 1, s.cases[1].config.specimen.seed);
-  EXPECT_EQ(s.cases[0].config.specimen.seed + 2, s.cases[2].config.specimen.seed);
+  for (int r = 1; r < 5; ++r)
+    EXPECT_EQ(s.cases[0].config.specimen.seed + r, s.cases[r].config.specimen.seed);
   for (const auto& c : s.cases) {
     // The paper's Table 1 everywhere, mu_r from the matrix.
     EXPECT_DOUBLE_EQ(c.config.engine.contact.ball_ball.normal_stiffness, 1.5e8);
@@ -64,12 +64,13 @@ TEST(Study, PaperMatrixExpandsToFifteenCellsOfThreeReplicatesWithReadableIds) {
     EXPECT_DOUBLE_EQ(c.config.shear_displacement, 0.002);
     EXPECT_DOUBLE_EQ(c.config.box.length, 0.045);
     EXPECT_DOUBLE_EQ(c.config.box.height, 0.020);
+    EXPECT_DOUBLE_EQ(c.config.max_particle_speed, 5.0);  // see the study's description
     EXPECT_DOUBLE_EQ(c.config.engine.contact.ball_ball.rolling_friction,
                      c.params["rolling_friction"].get<double>());
     EXPECT_EQ(c.config.sample, c.params["sample"].get<std::string>());
   }
-  EXPECT_DOUBLE_EQ(s.cases[21].config.engine.contact.ball_ball.rolling_friction, 0.2);
-  EXPECT_EQ(s.cases[21].id, "coarse-mur0.2");
+  EXPECT_DOUBLE_EQ(s.cases[35].config.engine.contact.ball_ball.rolling_friction, 0.2);
+  EXPECT_EQ(s.cases[35].id, "coarse-mur0.2");
 }
 
 TEST(Study, OverridesAnyParameterAndMoreThanTwoDimensions) {
