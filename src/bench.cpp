@@ -1,6 +1,7 @@
 #include "bench.hpp"
 
 #include <omp.h>
+#include <sched.h>
 #include <unistd.h>
 
 #include <time.h>
@@ -10,6 +11,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <fmt/format.h>
 
@@ -87,12 +89,16 @@ int run_bench(const BenchOptions& opt) {
   const double cpu0 = process_cpu_seconds();
   // Timed in chunks (the same trajectory as one run): the host's speed drifts within seconds, and
   // the fastest chunks show what the code does when the core is not shared.
+  // The CPU the calling thread ran on after each chunk: this machine's CPUs may differ in speed
+  // (results/bench/README.md), so a row means more with it.
   std::vector<double> chunk_sec;
+  std::set<int> cpus_seen;
   for (std::int64_t done = 0; done < opt.steps; done += kChunkSteps) {
     const auto c0 = std::chrono::steady_clock::now();
     sim.run(std::min<std::int64_t>(kChunkSteps, opt.steps - done));
     chunk_sec.push_back(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count());
+    cpus_seen.insert(sched_getcpu());
   }
   const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu = process_cpu_seconds() - cpu0;
@@ -129,6 +135,16 @@ int run_bench(const BenchOptions& opt) {
   // to others; the process's CPU time does not (with several threads it includes their
   // spinning at the barriers).
   fmt::print(stderr, "CPU time [ns/particle-step, all threads]: {:.2f}\n", cpu * per);
+  {
+    cpu_set_t allowed;
+    CPU_ZERO(&allowed);
+    const int n_allowed =
+        sched_getaffinity(0, sizeof(allowed), &allowed) == 0 ? CPU_COUNT(&allowed) : -1;
+    std::string seen;
+    for (const int c : cpus_seen) seen += fmt::format("{}{}", seen.empty() ? "" : " ", c);
+    fmt::print(stderr, "main thread ran on cpu {} ({} cpu(s) allowed{})\n", seen, n_allowed,
+               cpus_seen.size() > 1 ? "; it migrated" : "");
+  }
   if (opt.steps >= 10 * kChunkSteps) {
     // Whole chunks only (the last one may be short).
     std::vector<double> c(chunk_sec.begin(), chunk_sec.begin() + opt.steps / kChunkSteps);

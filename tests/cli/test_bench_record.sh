@@ -3,8 +3,9 @@
 #   bash tests/cli/test_bench_record.sh <path-to-dem> <source-dir>
 # Without --record the row is only printed: nothing appears in the working folder and the source
 # tree's results/bench/bench.csv keeps its bytes. With --record FILE the row is appended to FILE
-# (the header first when FILE is new, not again). A few timed steps on the standard workload; the
-# packing is prepared once in a temporary cache (about a minute on one thread).
+# (the header first when FILE is new, not again); the run names the CPU it ran on. A few timed
+# steps on the standard workload; the packing is prepared once in a temporary cache (about a
+# minute on one thread).
 set -euo pipefail
 # shellcheck source=tests/cli/lib.sh
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
@@ -31,6 +32,19 @@ else
   else
     fail "without --record: $row printed row(s), files left: [$left], bench.csv changed: $([[ $before == "$after" ]] && echo no || echo yes)"
   fi
+fi
+
+# The CPU of the calling thread is reported (the machine's CPUs may differ in speed): pinned to
+# the first CPU this process may use, the run names that CPU and one allowed CPU.
+first_cpu=$(/usr/bin/python3 -c 'import os; print(min(os.sched_getaffinity(0)))')
+rc=0
+(cd here && taskset -c "$first_cpu" "${bench[@]}") > pinned.out 2> pinned.err || rc=$?
+if [[ $rc -ne 0 ]]; then
+  fail "taskset -c $first_cpu dem bench: exit code $rc: $(tail -n 3 pinned.err)"
+elif grep -qx "main thread ran on cpu $first_cpu (1 cpu(s) allowed)" pinned.err; then
+  pass "pinned to cpu $first_cpu: the run says it ran there"
+else
+  fail "pinned to cpu $first_cpu: $(grep 'main thread' pinned.err || echo 'no CPU line')"
 fi
 
 rc=0
