@@ -85,6 +85,7 @@ int run_bench(const BenchOptions& opt) {
   sim.run(opt.warmup);
   sim.enable_timers(true);
   const std::int64_t builds0 = sim.neighbor_builds();
+  const std::int64_t evaluated0 = sim.pairs_evaluated();
   const auto t0 = std::chrono::steady_clock::now();
   const double cpu0 = process_cpu_seconds();
   // Timed in chunks (the same trajectory as one run): the host's speed drifts within seconds, and
@@ -135,6 +136,13 @@ int run_bench(const BenchOptions& opt) {
   // to others; the process's CPU time does not (with several threads it includes their
   // spinning at the barriers).
   fmt::print(stderr, "CPU time [ns/particle-step, all threads]: {:.2f}\n", cpu * per);
+  fmt::print(stderr,
+             "ball-ball pairs per particle and step: {:.3f} evaluated, {:.3f} touching, {:.3f} "
+             "listed\n",
+             static_cast<double>(sim.pairs_evaluated() - evaluated0) /
+                 (static_cast<double>(n) * static_cast<double>(opt.steps)),
+             static_cast<double>(sim.pair_contacts().touching()) / static_cast<double>(n),
+             static_cast<double>(sim.pair_contacts().size()) / static_cast<double>(n));
   {
     cpu_set_t allowed;
     CPU_ZERO(&allowed);

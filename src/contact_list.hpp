@@ -11,9 +11,9 @@
 //    [i_start[p_lo], i_start[p_hi]), which lets the engine hand out contacts by bands (see
 //    simulation.hpp). After remap or restore_order the list is in (i, j) order and i_start
 //    bounds every particle's contacts;
-//  - an open pair whose gap at the rebuild exceeds twice the largest particle displacement since
+//  - an open pair whose gap at the rebuild exceeds the largest travel of its two particles since
 //    cannot touch yet: its zero history and force need no evaluation, and those pairs are a
-//    band's last ones (active_end).
+//    band's last ones (active_end; the engine bounds that travel per band, simulation.hpp).
 #include <algorithm>
 #include <cstdint>
 #include <vector>

@@ -66,30 +66,44 @@ void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, 
 
 namespace {
 
-/// Transposes the 8 x 8 matrix of doubles in r (row k: r[k]); its own inverse.
-inline void transpose8(__m512d r[8]) {
-  __m512d t[8], u[8];
+// The records of eight particles <-> their eight fields as vectors (r[field], lane k: particle
+// k). One stage of the 8 x 8 transpose is done by the loads and stores themselves: register k
+// of a half holds the half-records (four fields) of particles k and k + 4, so that each half is
+// a 4 x 4 transpose inside the 256-bit lanes (eight shuffles instead of twelve).
+// (a0 a1 | b0 b1 || a4 a5 | b4 b5), (c... ) -> a0..a7 via blocks 0, 2 of each operand's halves.
+inline __m512i pick_lo() {
+  return _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+}
+inline __m512i pick_hi() {
+  return _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+}
+
+/// Fields h, h + 1, h + 2, h + 3 (h = 0 or 4) of particles rc[0..7] into f[h..h+3].
+inline void load_half(const double* rc, int h, __m512d* f) {
+  __m512d z[4];
+  for (int k = 0; k < 4; ++k)
+    z[k] = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(rc + kRecordSize * k + h)),
+                              _mm256_load_pd(rc + kRecordSize * (k + 4) + h), 1);
+  const __m512d t0 = _mm512_unpacklo_pd(z[0], z[1]), t1 = _mm512_unpackhi_pd(z[0], z[1]);
+  const __m512d t2 = _mm512_unpacklo_pd(z[2], z[3]), t3 = _mm512_unpackhi_pd(z[2], z[3]);
+  f[h] = _mm512_permutex2var_pd(t0, pick_lo(), t2);
+  f[h + 1] = _mm512_permutex2var_pd(t1, pick_lo(), t3);
+  f[h + 2] = _mm512_permutex2var_pd(t0, pick_hi(), t2);
+  f[h + 3] = _mm512_permutex2var_pd(t1, pick_hi(), t3);
+}
+
+/// The inverse of load_half: f[h..h+3] back into the records.
+inline void store_half(double* rc, int h, const __m512d* f) {
+  const __m512d t0 = _mm512_permutex2var_pd(f[h], pick_lo(), f[h + 2]);
+  const __m512d t2 = _mm512_permutex2var_pd(f[h], pick_hi(), f[h + 2]);
+  const __m512d t1 = _mm512_permutex2var_pd(f[h + 1], pick_lo(), f[h + 3]);
+  const __m512d t3 = _mm512_permutex2var_pd(f[h + 1], pick_hi(), f[h + 3]);
+  const __m512d z[4] = {_mm512_unpacklo_pd(t0, t1), _mm512_unpackhi_pd(t0, t1),
+                        _mm512_unpacklo_pd(t2, t3), _mm512_unpackhi_pd(t2, t3)};
   for (int k = 0; k < 4; ++k) {
-    t[2 * k] = _mm512_unpacklo_pd(r[2 * k], r[2 * k + 1]);
-    t[2 * k + 1] = _mm512_unpackhi_pd(r[2 * k], r[2 * k + 1]);
+    _mm256_store_pd(rc + kRecordSize * k + h, _mm512_castpd512_pd256(z[k]));
+    _mm256_store_pd(rc + kRecordSize * (k + 4) + h, _mm512_extractf64x4_pd(z[k], 1));
   }
-  // 0x88 takes 128-bit blocks 0, 2 of each operand, 0xDD blocks 1, 3.
-  for (int h = 0; h < 2; ++h) {
-    const int b = 4 * h;
-    u[b] = _mm512_shuffle_f64x2(t[b], t[b + 2], 0x88);
-    u[b + 1] = _mm512_shuffle_f64x2(t[b], t[b + 2], 0xDD);
-    u[b + 2] = _mm512_shuffle_f64x2(t[b + 1], t[b + 3], 0x88);
-    u[b + 3] = _mm512_shuffle_f64x2(t[b + 1], t[b + 3], 0xDD);
-  }
-  // Columns 0, 4 from u0, u4; 2, 6 from u1, u5; 1, 5 from u2, u6; 3, 7 from u3, u7.
-  r[0] = _mm512_shuffle_f64x2(u[0], u[4], 0x88);
-  r[4] = _mm512_shuffle_f64x2(u[0], u[4], 0xDD);
-  r[2] = _mm512_shuffle_f64x2(u[1], u[5], 0x88);
-  r[6] = _mm512_shuffle_f64x2(u[1], u[5], 0xDD);
-  r[1] = _mm512_shuffle_f64x2(u[2], u[6], 0x88);
-  r[5] = _mm512_shuffle_f64x2(u[2], u[6], 0xDD);
-  r[3] = _mm512_shuffle_f64x2(u[3], u[7], 0x88);
-  r[7] = _mm512_shuffle_f64x2(u[3], u[7], 0xDD);
 }
 
 /// sign(v) in {-1, 0, 1} per lane (NaN: 0, as in the scalar sgn).
@@ -124,9 +138,9 @@ void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, do
   std::int64_t q = lo;
   for (; q + 8 <= hi; q += 8) {
     double* rc = d.rec + kRecordSize * q;
-    __m512d r[8];
-    for (int k = 0; k < 8; ++k) r[k] = _mm512_load_pd(rc + kRecordSize * k);
-    transpose8(r);  // r[field]: that field of the eight particles
+    __m512d r[8];  // r[field]: that field of the eight particles
+    load_half(rc, 0, r);
+    load_half(rc, 4, r);
     const std::int64_t* a = d.acc + 4 * q;
     const __m512i a0 = _mm512_loadu_si512(a), a1 = _mm512_loadu_si512(a + 8);
     const __m512i a2 = _mm512_loadu_si512(a + 16), a3 = _mm512_loadu_si512(a + 24);
@@ -177,8 +191,8 @@ void integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi, do
     r[kRecVx] = vx1;
     r[kRecVy] = vy1;
     r[kRecW] = w1;
-    transpose8(r);
-    for (int k = 0; k < 8; ++k) _mm512_store_pd(rc + kRecordSize * k, r[k]);
+    store_half(rc, 0, r);
+    store_half(rc, 4, r);
   }
   alignas(64) double lanes[8];
   _mm512_store_pd(lanes, m2);

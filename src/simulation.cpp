@@ -202,6 +202,7 @@ void Simulation::rebuild_neighbors() {
     y_ref_[q] = rec_[kRecordSize * q + kRecY];
   }
   max_disp2_ = 0.0;
+  band_disp2_.clear();  // the bands' layout may have changed
   if (walls_stale) rebuild_wall_list();
   force_rebuild_ = false;
   ++builds_;
@@ -269,18 +270,33 @@ PairKernelData Simulation::kernel_data() {
   return d;
 }
 
-void Simulation::pair_band(const PairKernelData& base, std::size_t band,
-                           std::array<double, 3>& energy, std::int32_t j_split,
-                           std::int32_t j_shift) {
+std::int32_t Simulation::pair_band(const PairKernelData& base, std::size_t band,
+                                   std::array<double, 3>& energy, double reach,
+                                   std::int32_t j_split, std::int32_t j_shift) {
   const std::size_t n = p_.size();
   const std::size_t p_lo = band * band_, p_hi = std::min(n, p_lo + band_);
   PairKernelData d = base;
   d.j_split = j_split;
   d.j_shift = j_shift;
   // Open pairs that cannot touch yet (their gap at the rebuild beyond the reach) are left out.
-  const std::int32_t hi = pairs_.advance_active_end(band, pairs_.i_start[p_hi], reach_);
+  const std::int32_t hi = pairs_.advance_active_end(band, pairs_.i_start[p_hi], reach);
   const PairEnergy e = pair_forces(d, pairs_.i_start[p_lo], hi);
   energy = {e.slip, e.rolling, 0.0};
+  return hi - pairs_.i_start[p_lo];
+}
+
+void Simulation::update_band_reach(std::int64_t nbands) {
+  const auto nb = static_cast<std::size_t>(nbands);
+  // Unknown per band (a restore, the three passes, another band count): the running maximum
+  // over all particles bounds every band.
+  if (band_disp2_.size() != nb) band_disp2_.assign(nb, max_disp2_);
+  band_reach_.resize(nb);
+  const double margin = 1e-9 * wall_skin_;  // as pair_reach(): the rounding of gaps and moves
+  for (std::size_t b = 0; b < nb; ++b) {
+    const double own = std::sqrt(band_disp2_[b]);
+    const double next = b + 1 < nb ? std::sqrt(band_disp2_[b + 1]) : own;
+    band_reach_[b] = own + std::max(own, next) + margin;
+  }
 }
 
 void Simulation::clear_acc(std::size_t lo, std::size_t hi) {
@@ -323,7 +339,7 @@ void Simulation::compute_pair_forces() {
     for (std::int64_t parity = 0; parity < 2; ++parity) {
 #pragma omp for schedule(static)
       for (std::int64_t b = parity; b < nbands; b += 2)
-        pair_band(base, static_cast<std::size_t>(b), block_scratch_[b]);
+        pair_band(base, static_cast<std::size_t>(b), block_scratch_[b], reach_);
     }
   }
   for (const auto& e : block_scratch_) {
@@ -510,6 +526,7 @@ void Simulation::integrate() {
     acc_.gravity_work += e.grav;
     max_disp2_ = std::max(max_disp2_, e.d2max);
   }
+  band_disp2_.clear();  // not followed per band here
   if (dashpots_) {
     // Dashpot forces do work -F_d . v_mean dt on each particle (v_mean: the mean of the
     // velocities before and after the update, recovered from the position change).
@@ -534,6 +551,7 @@ void Simulation::finish_band(std::size_t band, BandSums& s, WallSum* walls) {
       std::lower_bound(wcon_.p.begin(), wcon_.p.end(), p_hi) - wcon_.p.begin());
   BandSums sums;  // summed here, stored once
   sums.pair = s.pair;
+  sums.evaluated = s.evaluated;
   wall_contacts(k_lo, k_hi, sums, walls);
   for (std::int64_t lo = p_lo; lo < p_hi; lo += kBlock)
     integrate_range(lo, std::min(lo + kBlock, p_hi), sums);
@@ -607,6 +625,7 @@ int Simulation::prepare_pass(int max_threads) {
   pass_base_.rec = rec_.data();
   pass_nbands_ = nbands;
   reach_ = pair_reach();
+  update_band_reach(nbands);
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);
   if (busy_.size() < kLine * static_cast<std::size_t>(threads))
@@ -641,10 +660,12 @@ void Simulation::sweep_run(int t, int nt) {
     if (b + 1 == b1 && t + 1 < nt) {
       clear_acc(spill, spill + (band_hi(b1) - band_lo(b1)));
       const auto split = static_cast<std::int32_t>(band_lo(b1));
-      pair_band(pass_base_, static_cast<std::size_t>(b), s.pair, split,
-                static_cast<std::int32_t>(spill) - split);
+      s.evaluated = pair_band(pass_base_, static_cast<std::size_t>(b), s.pair,
+                              band_reach_[static_cast<std::size_t>(b)], split,
+                              static_cast<std::int32_t>(spill) - split);
     } else {
-      pair_band(pass_base_, static_cast<std::size_t>(b), s.pair);
+      s.evaluated = pair_band(pass_base_, static_cast<std::size_t>(b), s.pair,
+                              band_reach_[static_cast<std::size_t>(b)]);
     }
     if (b + 1 == b1 && t + 1 < nt)  // the next run's bottom band may now be finished
       std::atomic_ref<std::int64_t>(run_done_[kLine * t]).store(pass, std::memory_order_release);
@@ -682,10 +703,13 @@ void Simulation::close_pass(int threads) {
     acc_.rolling += e.wall_roll;
   }
   sum_wall_resultants(static_cast<std::size_t>(threads));
-  for (const auto& e : band_sums_) {
+  for (std::size_t b = 0; b < band_sums_.size(); ++b) {
+    const BandSums& e = band_sums_[b];
     acc_.local_damping += e.damp;
     acc_.gravity_work += e.grav;
     max_disp2_ = std::max(max_disp2_, e.d2max);
+    band_disp2_[b] = std::max(band_disp2_[b], e.d2max);
+    pairs_evaluated_ += e.evaluated;
   }
   view_stale_ = forces_valid_ = true;
 }
@@ -848,6 +872,7 @@ void Simulation::restore_neighbor_state(const NeighborState& s) {
   builds_since_reorder_ = s.builds_since_reorder;
   builds_ = s.builds;
   force_rebuild_ = s.force_rebuild;
+  band_disp2_.clear();
   pairs_.reindex(p_.size());
   pairs_.update_radii(p_.r);
 }

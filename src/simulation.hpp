@@ -121,6 +121,9 @@ class Simulation {
   double time() const { return time_; }
   std::int64_t step_count() const { return step_; }
   std::int64_t neighbor_builds() const { return builds_; }
+  /// Ball-ball pairs the fused passes evaluated so far (those whose gap at the rebuild was
+  /// within reach); the list holds pair_contacts().size() at a time.
+  std::int64_t pairs_evaluated() const { return pairs_evaluated_; }
   double skin() const { return skin_; }
 
   /// Particle band size B of the current neighbour list (see above).
@@ -204,14 +207,24 @@ class Simulation {
   /// How far an open pair's gap at the rebuild may be and the pair touch now [m].
   double pair_reach() const;
   double reach_ = 0.0;  ///< pair_reach() for this pass
+  /// Per band of the fused pass: its largest squared particle displacement since the pair build
+  /// (a running maximum; empty when unknown, e.g. after a restore or the three passes: then
+  /// max_disp2_ stands in for every band), and the reach of its pairs for this pass [m]: a pair
+  /// (i, j) of band b has j in band b or b + 1, so its gap shrank by at most D_b + max(D_b,
+  /// D_{b+1}), far less than twice the largest displacement anywhere in most bands.
+  std::vector<double> band_disp2_, band_reach_;
+  void update_band_reach(std::int64_t nbands);
+  std::int64_t pairs_evaluated_ = 0;  ///< ball-ball pairs the fused passes evaluated
   bool needs_wall_rebuild() const;
   void rebuild_wall_list();
   void compute_pair_forces();
   /// The contact list's and the particles' arrays for the contact loop (no accumulators).
   PairKernelData kernel_data();
   /// Band `band`'s contacts into fsum_; particles j >= j_split are written at j + j_shift.
-  void pair_band(const PairKernelData& base, std::size_t band, std::array<double, 3>& energy,
-                 std::int32_t j_split = INT32_MAX, std::int32_t j_shift = 0);
+  /// Returns the number of pairs evaluated (the others cannot touch yet).
+  std::int32_t pair_band(const PairKernelData& base, std::size_t band,
+                         std::array<double, 3>& energy, double reach,
+                         std::int32_t j_split = INT32_MAX, std::int32_t j_shift = 0);
   /// Clears the accumulators of particles (or spill rows) [lo, hi).
   void clear_acc(std::size_t lo, std::size_t hi);
   void compute_wall_forces();
@@ -221,6 +234,7 @@ class Simulation {
     std::array<double, 3> pair{};  ///< pair_band's (slip, rolling, 0)
     double wall_slip = 0.0, wall_roll = 0.0, wall_dash = 0.0;
     double damp = 0.0, grav = 0.0, d2max = 0.0;
+    std::int64_t evaluated = 0;  ///< pairs of the band the contact loop evaluated
   };
   /// Step 2 of the fused step (see the top of this file): prepare_pass (serial; returns the
   /// number of threads, at most max_threads), sweep_run by each thread t of nt, close_pass

@@ -344,6 +344,48 @@ TEST(NeighborLists, NoContactIsMissedOrFoundLateAtAnySkin) {
   }
 }
 
+// The open pairs a band evaluates follow that band's own displacements (and the next band's,
+// where its pairs' particles j lie), not the fastest particle anywhere. A lattice at rest with
+// a skin wider than its gaps (every neighbour listed, no contact), one disk of the first band
+// moving: shortly before the rebuild its travel exceeds half the gap, so that the reach of
+// twice the largest displacement would take in every listed pair, yet only the first band's
+// pairs are evaluated, and no pair touches (nothing is missed either: the lists are checked
+// against a search in NoContactIsMissedOrFoundLateAtAnySkin).
+TEST(NeighborLists, OpenPairsAreEvaluatedOnlyWhereParticlesMoved) {
+  omp_set_num_threads(1);
+  const Packed k = lattice();  // gaps 0.6 rmax = 90 um between neighbours
+  EngineParams e;
+  e.skin_fraction = 1.0;  // skin = rmin = 120 um > gap: rebuilt when the disk has moved 60 um
+  Simulation sim(e, k.p, make_shear_box(k.box));
+  sim.set_time_step(0.3 * sim.critical_time_step());
+  sim.run(1);  // the first build (and its reordering)
+  const std::size_t band = sim.band_size();
+  ASSERT_GE(k.p.size(), 3 * band) << "several bands";
+  const PairContacts& pc = sim.pair_contacts();
+  const std::size_t listed = pc.size();
+  std::size_t first_band = 0;  // pairs with i in band 0
+  for (std::size_t q = 0; q < listed; ++q) first_band += pc.i[q] < static_cast<std::int32_t>(band);
+  ASSERT_GT(first_band, 0u);
+  ASSERT_LT(2 * first_band, listed) << "most pairs lie in the other bands";
+  sim.particles().vy[0] = 1.0;  // particle 0 is in band 0 [m/s]
+  const std::int64_t builds = sim.neighbor_builds();
+  std::int64_t evaluated = sim.pairs_evaluated(), last = 0;
+  double travel = 0.0;  // of the moving disk at the start of the last step before the rebuild
+  const double y0 = std::as_const(sim).particles().y[0];
+  for (int step = 0; step < 100000 && sim.neighbor_builds() == builds; ++step) {
+    const double y = std::as_const(sim).particles().y[0];
+    sim.run(1);
+    if (sim.neighbor_builds() != builds) break;  // this step rebuilt: the one before was last
+    last = sim.pairs_evaluated() - evaluated;
+    evaluated = sim.pairs_evaluated();
+    travel = y - y0;
+  }
+  ASSERT_NE(sim.neighbor_builds(), builds) << "the disk should trigger a rebuild";
+  EXPECT_GT(2.0 * travel, 0.6 * 1.5e-4) << "twice the travel exceeds the gap: all pairs in reach";
+  EXPECT_EQ(last, static_cast<std::int64_t>(first_band)) << "only the moving disk's band";
+  EXPECT_EQ(sim.pair_contacts().touching(), 0u);
+}
+
 TEST(Determinism, SpecimenSameSeedSameBitsDifferentSeedDiffers) {
   SpecimenParams sp;
   sp.gradation.diameter_mm = {0.35, 0.7};
