@@ -144,6 +144,12 @@ int run_bench(const BenchOptions& opt) {
              static_cast<double>(sim.pair_contacts().touching()) / static_cast<double>(n),
              static_cast<double>(sim.pair_contacts().size()) / static_cast<double>(n));
   {
+    const WallContacts& wc = sim.wall_contacts();
+    std::size_t touching = 0;
+    for (const double f : wc.fn) touching += f > 0.0 ? 1 : 0;
+    fmt::print(stderr, "ball-wall contacts: {} listed, {} touching\n", wc.size(), touching);
+  }
+  {
     cpu_set_t allowed;
     CPU_ZERO(&allowed);
     const int n_allowed =
