@@ -183,6 +183,20 @@ int run_bench(const BenchOptions& opt) {
                "servo and walls {:.2f})\n",
                tm[0] * per, tm[4] * per, busy, tm[3] * per, tm[2] * per);
   }
+  if (opt.kernel_reps > 0) {
+    // The contact loop alone on the state the timed steps left, one thread (a noisy host adds
+    // time, never removes it: the fastest evaluations show the loop's own cost).
+    std::int64_t pairs = 0;
+    std::vector<double> t = sim.time_contact_loop(opt.kernel_reps, pairs);
+    if (!t.empty() && pairs > 0) {
+      std::sort(t.begin(), t.end());
+      const double pp = 1e9 / static_cast<double>(pairs);
+      fmt::print(stderr,
+                 "contact loop alone, {} evaluations of {} pairs [ns/pair]: fastest {:.3f}, "
+                 "fastest tenth {:.3f}, median {:.3f}\n",
+                 t.size(), pairs, t.front() * pp, t[t.size() / 10] * pp, t[t.size() / 2] * pp);
+    }
+  }
   // The row goes into a file only when asked (--record): a benchmark run from anywhere must not
   // edit the source tree.
   if (!opt.record_path.empty() && !opt.phased) {

@@ -286,6 +286,10 @@ int main(int argc, char** argv) {
   b->add_option("--csv", bench.record_path, "Same as --record")->group("");
   bool no_append = false;
   b->add_flag("--no-append", no_append, "The default: the row is only printed")->group("");
+  b->add_option("--kernel", bench.kernel_reps,
+                "After the timed steps, time the ball-ball contact loop alone N times on that "
+                "state (one thread; fastest, fastest tenth and median ns per pair on stderr)")
+      ->check(integer_at_least(0));
   b->add_flag("--phased", bench.phased,
               "Step in three passes over all particles (contacts, walls, integration) instead of "
               "the fused band pass: same trajectory, per-phase times; its row is never recorded");

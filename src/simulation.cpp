@@ -727,6 +727,43 @@ void Simulation::fused_forces_and_motion() {
     timers_[3] += std::chrono::duration<double>((s1 - s0) + (Clock::now() - s2)).count();
 }
 
+std::vector<double> Simulation::time_contact_loop(int reps, std::int64_t& pairs) {
+  using Clock = std::chrono::steady_clock;
+  const std::size_t n = p_.size();
+  pairs = 0;
+  std::vector<double> out;
+  if (n == 0 || !fused()) return out;
+  if (records_stale_) pack_records();
+  const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
+  update_band_reach(nbands);
+  std::vector<std::int32_t> lo(nbands), hi(nbands);  // the ranges the next pass evaluates
+  for (std::int64_t b = 0; b < nbands; ++b) {
+    const std::size_t p_lo = static_cast<std::size_t>(b) * band_, p_hi = std::min(n, p_lo + band_);
+    lo[b] = pairs_.i_start[p_lo];
+    hi[b] = pairs_.active_end(static_cast<std::size_t>(b), pairs_.i_start[p_hi],
+                              band_reach_[static_cast<std::size_t>(b)]);
+    pairs += hi[b] - lo[b];
+  }
+  std::vector<double> fs, moment, fn;
+  AlignedInt64 acc(4 * n, 0);
+  PairKernelData d = kernel_data();
+  d.rec = rec_.data();
+  d.acc = acc.data();
+  for (int r = 0; r < reps; ++r) {
+    fs = pairs_.fs;
+    moment = pairs_.moment;
+    fn = pairs_.fn;
+    std::fill(acc.begin(), acc.end(), std::int64_t{0});
+    d.fs = fs.data();
+    d.moment = moment.data();
+    d.fn = fn.data();
+    const Clock::time_point t0 = Clock::now();
+    for (std::int64_t b = nbands; b-- > 0;) pair_forces(d, lo[b], hi[b]);  // writes the copies
+    out.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  return out;
+}
+
 std::vector<double> Simulation::thread_busy() const {
   std::vector<double> out;
   for (std::size_t k = 0; k < busy_.size(); k += kLine) out.push_back(busy_[k]);

@@ -138,6 +138,11 @@ class Simulation {
   /// Per thread, the seconds it worked in the fused pass (when timers are enabled): the rest of
   /// the pass's wall time it waited for the other threads.
   std::vector<double> thread_busy() const;
+  /// The ball-ball contact loop alone, timed on the current state (`dem bench --kernel`): `reps`
+  /// evaluations, one thread, of the pairs a fused pass on the current lists evaluates, each on
+  /// fresh copies of the contact history and accumulators (the state is left as it was). Returns
+  /// the seconds of each evaluation; `pairs` receives the number of pairs one evaluation covers.
+  std::vector<double> time_contact_loop(int reps, std::int64_t& pairs);
 
   /// Call after changing radii, adding particles or changing the density: recomputes masses and
   /// rebuilds the neighbour lists before the next step.

@@ -386,6 +386,33 @@ TEST(NeighborLists, OpenPairsAreEvaluatedOnlyWhereParticlesMoved) {
   EXPECT_EQ(sim.pair_contacts().touching(), 0u);
 }
 
+// `dem bench --kernel`: timing the contact loop alone leaves the state as it was, and covers the
+// pairs the next pass evaluates.
+TEST(Engine, TimingTheContactLoopChangesNothing) {
+  omp_set_num_threads(1);
+  const Packed& k = packed();
+  const auto run = [&](bool timed) {
+    Simulation sim(k.engine, k.p, make_shear_box(k.box));
+    sim.set_time_step(0.3 * sim.critical_time_step());
+    set_upper_box_velocity(sim.walls(), 0.25);
+    sim.run(300);
+    if (timed) {
+      std::int64_t pairs = 0;
+      const std::vector<double> t = sim.time_contact_loop(3, pairs);
+      EXPECT_EQ(t.size(), 3u);
+      const std::int64_t before = sim.pairs_evaluated();
+      sim.run(1);
+      EXPECT_EQ(pairs, sim.pairs_evaluated() - before) << "the pairs of the next pass";
+      EXPECT_GT(pairs, static_cast<std::int64_t>(sim.pair_contacts().touching()));
+      sim.run(299);
+    } else {
+      sim.run(300);
+    }
+    return sim.canonical_state_hash();
+  };
+  EXPECT_EQ(run(true), run(false));
+}
+
 TEST(Determinism, SpecimenSameSeedSameBitsDifferentSeedDiffers) {
   SpecimenParams sp;
   sp.gradation.diameter_mm = {0.35, 0.7};

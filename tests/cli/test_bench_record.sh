@@ -47,6 +47,17 @@ else
   fail "pinned to cpu $first_cpu: $(grep 'main thread' pinned.err || echo 'no CPU line')"
 fi
 
+# --kernel N: the contact loop alone, N evaluations, on stderr (never a row of its own).
+rc=0
+(cd here && "${bench[@]}" --kernel 5) > kernel.out 2> kernel.err || rc=$?
+if [[ $rc -ne 0 ]]; then
+  fail "dem bench --kernel 5: exit code $rc: $(tail -n 3 kernel.err)"
+elif grep -Eq '^contact loop alone, 5 evaluations of [1-9][0-9]* pairs \[ns/pair\]: fastest [0-9.]+, fastest tenth [0-9.]+, median [0-9.]+$' kernel.err; then
+  pass "--kernel 5: the contact loop's times on stderr"
+else
+  fail "--kernel 5: $(grep 'contact loop' kernel.err || echo 'no contact loop line')"
+fi
+
 rc=0
 for k in 1 2; do
   (cd here && "${bench[@]}" --record rows/bench.csv) > "rec$k.out" 2> "rec$k.err" || rc=$?
