@@ -69,8 +69,10 @@ namespace {
 // The records of eight particles <-> their eight fields as vectors (r[field], lane k: particle
 // k). One stage of the 8 x 8 transpose is done by the loads and stores themselves: register k
 // of a half holds the half-records (four fields) of particles k and k + 4, so that each half is
-// a 4 x 4 transpose inside the 256-bit lanes (eight shuffles instead of twelve).
-// (a0 a1 | b0 b1 || a4 a5 | b4 b5), (c... ) -> a0..a7 via blocks 0, 2 of each operand's halves.
+// a 4 x 4 transpose inside the 256-bit lanes (eight shuffles instead of twelve). After the
+// unpacks, a register holds a field f of particles (0, 1 | 4, 5) in its 128-bit blocks 0 and 2
+// and field f + 2 in blocks 1 and 3, its partner the same for particles (2, 3 | 6, 7): pick_lo
+// gathers field f of particles 0-7 from the two, pick_hi field f + 2.
 inline __m512i pick_lo() {
   return _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
 }

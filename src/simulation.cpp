@@ -318,7 +318,7 @@ void Simulation::compute_pair_forces() {
   }
   const auto nbands = static_cast<std::int64_t>((n + band_ - 1) / band_);
   block_scratch_.assign(nbands, {0.0, 0.0, 0.0});
-  reach_ = pair_reach();
+  const double reach = pair_reach();  // every band: these passes do not follow bands' moves
   const std::int64_t nb = num_blocks(n);
   const bool dash = dashpots_;
   if (records_stale_) pack_records();
@@ -339,7 +339,7 @@ void Simulation::compute_pair_forces() {
     for (std::int64_t parity = 0; parity < 2; ++parity) {
 #pragma omp for schedule(static)
       for (std::int64_t b = parity; b < nbands; b += 2)
-        pair_band(base, static_cast<std::size_t>(b), block_scratch_[b], reach_);
+        pair_band(base, static_cast<std::size_t>(b), block_scratch_[b], reach);
     }
   }
   for (const auto& e : block_scratch_) {
@@ -624,7 +624,6 @@ int Simulation::prepare_pass(int max_threads) {
   pass_base_ = kernel_data();
   pass_base_.rec = rec_.data();
   pass_nbands_ = nbands;
-  reach_ = pair_reach();
   update_band_reach(nbands);
   if (run_done_.size() < kLine * static_cast<std::size_t>(threads))
     run_done_.assign(kLine * static_cast<std::size_t>(threads), 0);

@@ -211,7 +211,6 @@ class Simulation {
   bool needs_rebuild() const;
   /// How far an open pair's gap at the rebuild may be and the pair touch now [m].
   double pair_reach() const;
-  double reach_ = 0.0;  ///< pair_reach() for this pass
   /// Per band of the fused pass: its largest squared particle displacement since the pair build
   /// (a running maximum; empty when unknown, e.g. after a restore or the three passes: then
   /// max_disp2_ stands in for every band), and the reach of its pairs for this pass [m]: a pair
