@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -28,6 +29,56 @@ inline void rolling_radius(double ri, double rj, double& rbar, double& inv_rbar2
 
 }  // namespace
 
+namespace {
+
+/// The history of one run of old contacts, sorted by (i, j).
+struct HistoryRun {
+  const std::int32_t *i = nullptr, *j = nullptr;
+  const double *fs = nullptr, *moment = nullptr, *fn = nullptr;
+  std::size_t n = 0;
+  std::int64_t key(std::size_t a) const { return pair_key(i[a], j[a]); }
+};
+
+/// Three-way merge: the candidates [k_lo, k_hi) (in (i, j) order) against two runs; a candidate
+/// found in neither gets zero history (one found in both takes run a's).
+void merge_runs(const HistoryRun& ra, const HistoryRun& rb, const PairCandidates& cand,
+                std::size_t k_lo, std::size_t k_hi, double* hfs, double* hmom, double* hfn) {
+  std::size_t a = 0, b = 0;
+  for (std::size_t k = k_lo; k < k_hi; ++k) {
+    const std::int64_t key = pair_key(cand.i[k], cand.j[k]);
+    while (a < ra.n && ra.key(a) < key) ++a;
+    while (b < rb.n && rb.key(b) < key) ++b;
+    const HistoryRun* from = nullptr;
+    std::size_t q = 0;
+    if (a < ra.n && ra.key(a) == key) {
+      from = &ra;
+      q = a;
+    } else if (b < rb.n && rb.key(b) == key) {
+      from = &rb;
+      q = b;
+    }
+    if (from) {
+      hfs[k] = from->fs[q];
+      hmom[k] = from->moment[q];
+      hfn[k] = from->fn[q];
+    } else {
+      hfs[k] = hmom[k] = hfn[k] = 0.0;
+    }
+  }
+}
+
+/// False when fs, moment and fn are all +0.0: the history a pair missing from the old list gets.
+inline bool has_history(double fs, double moment, double fn) {
+  const auto bits = [](double v) {
+    std::uint64_t u;
+    std::memcpy(&u, &v, sizeof u);
+    return u;
+  };
+  return (bits(fs) | bits(moment) | bits(fn)) != 0;
+}
+
+}  // namespace
+
 bool PairContacts::merge_history(std::size_t o_lo, std::size_t o_hi, std::int32_t p_lo,
                                  std::int32_t p_hi, const PairCandidates& cand, std::size_t k_lo,
                                  std::size_t k_hi, double* hfs, double* hmom, double* hfn) const {
@@ -41,65 +92,53 @@ bool PairContacts::merge_history(std::size_t o_lo, std::size_t o_hi, std::int32_
       split = a;
     }
   }
-  // Three-way merge: the new candidates in (i, j) order against both runs.
-  std::size_t a1 = o_lo, a2 = split;
-  for (std::size_t k = k_lo; k < k_hi; ++k) {
-    const std::int64_t key = pair_key(cand.i[k], cand.j[k]);
-    while (a1 < split && pair_key(i[a1], j[a1]) < key) ++a1;
-    while (a2 < o_hi && pair_key(i[a2], j[a2]) < key) ++a2;
-    std::size_t from = o_hi;  // none
-    if (a1 < split && pair_key(i[a1], j[a1]) == key)
-      from = a1;
-    else if (a2 < o_hi && pair_key(i[a2], j[a2]) == key)
-      from = a2;
-    if (from != o_hi) {
-      hfs[k] = fs[from];
-      hmom[k] = moment[from];
-      hfn[k] = fn[from];
-    } else {
-      hfs[k] = hmom[k] = hfn[k] = 0.0;
-    }
-  }
+  const auto run = [&](std::size_t lo, std::size_t hi) {
+    return HistoryRun{i.data() + lo,      j.data() + lo,  fs.data() + lo,
+                      moment.data() + lo, fn.data() + lo, hi - lo};
+  };
+  merge_runs(run(o_lo, split), run(split, o_hi), cand, k_lo, k_hi, hfs, hmom, hfn);
   return true;
 }
 
-void PairContacts::sort_open_parts(std::size_t num_particles) {
-  const auto n = static_cast<std::int64_t>(num_particles);
-  const auto bb = static_cast<std::int64_t>(gap_band);
-  const std::int64_t nbands = (n + bb - 1) / bb;
-#pragma omp parallel if (i.size() > 4096)
-  {
-    std::vector<std::pair<std::int64_t, std::int32_t>> keys;
-    std::vector<std::int32_t> ti, tj;
-    std::vector<double> tf, tm, tn;
-#pragma omp for schedule(static)
-    for (std::int64_t b = 0; b < nbands; ++b) {
-      const auto lo = static_cast<std::size_t>(open_begin[b]);
-      const auto hi = static_cast<std::size_t>(i_start[std::min(n, (b + 1) * bb)]);
-      keys.clear();
-      for (std::size_t k = lo; k < hi; ++k)
-        keys.push_back({pair_key(i[k], j[k]), static_cast<std::int32_t>(k)});
-      std::sort(keys.begin(), keys.end());
-      ti.clear();
-      tj.clear();
-      tf.clear();
-      tm.clear();
-      tn.clear();
-      for (const auto& [key, k] : keys) {
-        ti.push_back(i[k]);
-        tj.push_back(j[k]);
-        tf.push_back(fs[k]);
-        tm.push_back(moment[k]);
-        tn.push_back(fn[k]);
-      }
-      std::copy(ti.begin(), ti.end(), i.begin() + static_cast<std::ptrdiff_t>(lo));
-      std::copy(tj.begin(), tj.end(), j.begin() + static_cast<std::ptrdiff_t>(lo));
-      std::copy(tf.begin(), tf.end(), fs.begin() + static_cast<std::ptrdiff_t>(lo));
-      std::copy(tm.begin(), tm.end(), moment.begin() + static_cast<std::ptrdiff_t>(lo));
-      std::copy(tn.begin(), tn.end(), fn.begin() + static_cast<std::ptrdiff_t>(lo));
-    }
+bool PairContacts::merge_history_gap(std::size_t b, std::int32_t p_lo, std::int32_t p_hi,
+                                     const PairCandidates& cand, std::size_t k_lo, std::size_t k_hi,
+                                     double* hfs, double* hmom, double* hfn,
+                                     OpenHistory& open) const {
+  // Band b of the gap layout: its touching part, sorted by (i, j), and the pairs of its open
+  // part (sorted by gap) that carry history. Most open pairs carry none (their springs were
+  // reset when they opened, or they never touched): only the others are sorted for the merge.
+  const auto t_lo = static_cast<std::size_t>(i_start[static_cast<std::size_t>(p_lo)]);
+  const auto o_lo = static_cast<std::size_t>(open_begin[b]);
+  const auto o_hi = static_cast<std::size_t>(i_start[static_cast<std::size_t>(p_hi)]);
+  for (std::size_t a = t_lo; a < o_lo; ++a) {
+    if (i[a] < p_lo || i[a] >= p_hi) return false;
+    if (a > t_lo && pair_key(i[a], j[a]) <= pair_key(i[a - 1], j[a - 1])) return false;
   }
-  gap_band = 0;  // rbar and inv_rbar2 no longer follow the pairs: the merge does not read them
+  open.keys.clear();
+  for (std::size_t a = o_lo; a < o_hi; ++a) {
+    if (i[a] < p_lo || i[a] >= p_hi) return false;
+    if (has_history(fs[a], moment[a], fn[a]))
+      open.keys.push_back({pair_key(i[a], j[a]), static_cast<std::int32_t>(a)});
+  }
+  std::sort(open.keys.begin(), open.keys.end());
+  const std::size_t m = open.keys.size();
+  for (auto* v : {&open.i, &open.j}) v->resize(m);
+  for (auto* v : {&open.fs, &open.moment, &open.fn}) v->resize(m);
+  for (std::size_t q = 0; q < m; ++q) {
+    if (q > 0 && open.keys[q].first == open.keys[q - 1].first) return false;  // a pair twice
+    const auto a = static_cast<std::size_t>(open.keys[q].second);
+    open.i[q] = i[a];
+    open.j[q] = j[a];
+    open.fs[q] = fs[a];
+    open.moment[q] = moment[a];
+    open.fn[q] = fn[a];
+  }
+  const HistoryRun touching{i.data() + t_lo,      j.data() + t_lo,  fs.data() + t_lo,
+                            moment.data() + t_lo, fn.data() + t_lo, o_lo - t_lo};
+  const HistoryRun opened{open.i.data(),      open.j.data(),  open.fs.data(),
+                          open.moment.data(), open.fn.data(), m};
+  merge_runs(touching, opened, cand, k_lo, k_hi, hfs, hmom, hfn);
+  return true;
 }
 
 void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles,
@@ -107,11 +146,14 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
                            const DiskView* pos) {
   const std::size_t m = cand.i.size();
   const auto n = static_cast<std::int64_t>(num_particles);
+  const std::int64_t ob =
+      old_band > 0 ? static_cast<std::int64_t>(old_band) : std::max<std::int64_t>(n, 1);
   if (i.empty() || i_start.size() != num_particles + 1 ||
-      i_start.back() != static_cast<std::int32_t>(i.size()))
-    restore_order(num_particles);  // lists set directly, or none yet: the (i, j) order, indexed
-  else if (gap_band > 0)
-    sort_open_parts(num_particles);
+      i_start.back() != static_cast<std::int32_t>(i.size()) ||
+      (gap_band > 0 && static_cast<std::int64_t>(gap_band) != ob))
+    restore_order(num_particles);      // lists set directly, none yet, or bands other than the
+                                       // merge's: the (i, j) order, indexed
+  const bool gap_runs = gap_band > 0;  // the merge's chunks are the gap layout's bands
   // The candidates of particles [p, ...) begin at first_cand(p) (cand is sorted by i).
   const auto first_cand = [&](std::int64_t q) {
     return static_cast<std::size_t>(
@@ -124,8 +166,6 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   std::vector<double>& hmom = spare_.hmom;
   std::vector<double>& hfn = spare_.hfn;
   for (auto* v : {&hfs, &hmom, &hfn}) v->resize(m);
-  const std::int64_t ob =
-      old_band > 0 ? static_cast<std::int64_t>(old_band) : std::max<std::int64_t>(n, 1);
   const std::int64_t old_chunks = (n + ob - 1) / ob;
   const std::int64_t bb = static_cast<std::int64_t>(std::max<std::size_t>(band, 1));
   const std::int64_t nbands = (n + bb - 1) / bb;
@@ -145,13 +185,18 @@ void PairContacts::rebuild(const PairCandidates& cand, std::size_t num_particles
   {
     // History: per chunk of the old bands (their contacts are contiguous), merged with the
     // candidates of the same particles.
+    OpenHistory open;
 #pragma omp for schedule(static) reduction(&& : ok)
     for (std::int64_t c = 0; c < old_chunks; ++c) {
       const std::int64_t p_lo = c * ob, p_hi = std::min(n, p_lo + ob);
-      ok = merge_history(static_cast<std::size_t>(i_start[p_lo]),
-                         static_cast<std::size_t>(i_start[p_hi]), static_cast<std::int32_t>(p_lo),
-                         static_cast<std::int32_t>(p_hi), cand, first_cand(p_lo), first_cand(p_hi),
-                         hfs.data(), hmom.data(), hfn.data()) &&
+      const auto q_lo = static_cast<std::int32_t>(p_lo), q_hi = static_cast<std::int32_t>(p_hi);
+      ok = (gap_runs
+                ? merge_history_gap(static_cast<std::size_t>(c), q_lo, q_hi, cand, first_cand(p_lo),
+                                    first_cand(p_hi), hfs.data(), hmom.data(), hfn.data(), open)
+                : merge_history(static_cast<std::size_t>(i_start[p_lo]),
+                                static_cast<std::size_t>(i_start[p_hi]), q_lo, q_hi, cand,
+                                first_cand(p_lo), first_cand(p_hi), hfs.data(), hmom.data(),
+                                hfn.data())) &&
            ok;
     }
   }

@@ -6,7 +6,8 @@
 // by their gap |d| - R_i - R_j at the rebuild when the positions were given (else by (i, j)).
 // So
 //  - the history of a pair is carried over a rebuild by merging each band's sorted runs with the
-//    new candidates (bands in parallel; a band's open part is put back in (i, j) order first),
+//    new candidates (bands in parallel; of a band's open part only the pairs with history, few,
+//    are sorted by (i, j) for that),
 //  - the contacts of a band of particles form one contiguous range
 //    [i_start[p_lo], i_start[p_hi]), which lets the engine hand out contacts by bands (see
 //    simulation.hpp). After remap or restore_order the list is in (i, j) order and i_start
@@ -17,6 +18,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "contact_law.hpp"
@@ -102,14 +104,23 @@ struct PairContacts {
   void index(std::size_t num_particles);
   void restore_order(std::size_t num_particles);
   void apply(const std::vector<std::size_t>& order);
-  /// The gap layout's open parts back in (i, j) order (each band's two runs for the merge).
-  void sort_open_parts(std::size_t num_particles);
+  /// A thread's scratch for merge_history_gap: the open pairs with history, by (i, j).
+  struct OpenHistory {
+    std::vector<std::pair<std::int64_t, std::int32_t>> keys;  // ((i, j), position)
+    std::vector<std::int32_t> i, j;
+    std::vector<double> fs, moment, fn;
+  };
   /// History of the candidates [k_lo, k_hi) (particles [p_lo, p_hi) as i) from the contacts
   /// [o_lo, o_hi) into hfs, hmom, hfn at the candidates' positions; false if those contacts are
   /// not one or two (i, j)-sorted runs of these particles.
   bool merge_history(std::size_t o_lo, std::size_t o_hi, std::int32_t p_lo, std::int32_t p_hi,
                      const PairCandidates& cand, std::size_t k_lo, std::size_t k_hi, double* hfs,
                      double* hmom, double* hfn) const;
+  /// The same for band b of the gap layout, particles [p_lo, p_hi): its touching part and those
+  /// of its open pairs whose history is not all +0.0 (the others merge as missing ones would).
+  bool merge_history_gap(std::size_t b, std::int32_t p_lo, std::int32_t p_hi,
+                         const PairCandidates& cand, std::size_t k_lo, std::size_t k_hi,
+                         double* hfs, double* hmom, double* hfn, OpenHistory& open) const;
 };
 
 struct WallContacts {
