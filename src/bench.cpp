@@ -72,6 +72,7 @@ int run_bench(const BenchOptions& opt) {
   EngineParams engine = bc.engine;
   if (opt.skin_fraction >= 0.0) engine.skin_fraction = opt.skin_fraction;
   engine.fused_step = !opt.phased;
+  if (opt.no_energy_balance) engine.energy_balance = false;
   // A fresh engine on the packed disks and walls (contact history starts anew, as it always has
   // for the benchmark), so that skin and stepping options apply.
   Simulation sim(engine, packed->particles(), packed->walls());
@@ -199,7 +200,7 @@ int run_bench(const BenchOptions& opt) {
   }
   // The row goes into a file only when asked (--record): a benchmark run from anywhere must not
   // edit the source tree.
-  if (!opt.record_path.empty() && !opt.phased) {
+  if (!opt.record_path.empty() && !opt.phased && !opt.no_energy_balance) {
     const std::string& csv = opt.record_path;
     const bool fresh = !std::filesystem::exists(csv);
     const std::filesystem::path parent = std::filesystem::path(csv).parent_path();

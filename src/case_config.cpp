@@ -105,6 +105,7 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
   c.engine.mass_scale = require_positive(root, "mass_scale", root.number_or("mass_scale", 1.0));
   c.engine.skin_fraction = require_positive(
       root, "skin_fraction", root.number_or("skin_fraction", c.engine.skin_fraction));
+  c.engine.energy_balance = root.boolean_or("energy_balance", c.engine.energy_balance);
   c.normal_stress =
       require_positive(root, "normal_stress", root.number_or("normal_stress", c.normal_stress));
   if (root.has("shear")) {
@@ -237,7 +238,9 @@ std::string lowered_bound_reason(const nlohmann::json& was, const CaseConfig& c)
       c.name, bound, c.max_particle_speed);
 }
 
-nlohmann::json case_to_json(const CaseConfig& c) {
+namespace {
+
+nlohmann::json case_to_json_fields(const CaseConfig& c) {
   const SpecimenParams& sp = c.specimen;
   return {{"name", c.name},
           {"sample",
@@ -295,6 +298,16 @@ nlohmann::json case_to_json(const CaseConfig& c) {
             {"map_ny", c.output.map_ny},
             {"profile_bins", c.output.profile_bins},
             {"shear_band_half_width", c.output.shear_band_half_width}}}};
+}
+
+}  // namespace
+
+nlohmann::json case_to_json(const CaseConfig& c) {
+  nlohmann::json j = case_to_json_fields(c);
+  // Written only when off, so that the identity of every case that books the balance (all cases
+  // before the option) stays what it was: their checkpoints and finished cases stay valid.
+  if (!c.engine.energy_balance) j["energy_balance"] = false;
+  return j;
 }
 
 }  // namespace gs

@@ -293,6 +293,9 @@ int main(int argc, char** argv) {
   b->add_flag("--phased", bench.phased,
               "Step in three passes over all particles (contacts, walls, integration) instead of "
               "the fused band pass: same trajectory, per-phase times; its row is never recorded");
+  b->add_flag("--no-energy-balance", bench.no_energy_balance,
+              "Without the ball-ball dissipation sums (a case's \"energy_balance\": false): same "
+              "trajectory, what the sums cost; its row is never recorded");
 
   try {
     app.parse(argc, argv);

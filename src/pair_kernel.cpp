@@ -82,8 +82,10 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
       // Not touching: no force, and the history is reset. Energy left in the shear and rolling
       // springs of a contact that just opened is lost to friction.
       const double f0 = d.fs[k], m0 = d.moment[k];
-      e_slip[lane] += f0 * f0 * half_inv_ks;
-      e_roll[lane] += m0 * m0 * half_inv_ks * d.inv_rbar2[k];
+      if (d.energy) {
+        e_slip[lane] += f0 * f0 * half_inv_ks;
+        e_roll[lane] += m0 * m0 * half_inv_ks * d.inv_rbar2[k];
+      }
       d.fs[k] = 0.0;
       d.moment[k] = 0.0;
       d.fn[k] = 0.0;
@@ -111,8 +113,10 @@ PairEnergy pair_forces_scalar(const PairKernelData& d, std::int32_t lo, std::int
     aj[0] += fx;
     aj[1] += fy;
     aj[2] += to_fixed(res.torque_j, d.fixed.inv_torque);
-    e_slip[lane] += res.slip_energy;
-    e_roll[lane] += res.rolling_energy;
+    if (d.energy) {
+      e_slip[lane] += res.slip_energy;
+      e_roll[lane] += res.rolling_energy;
+    }
     if (c.dashpots) {
       d.dash_fx[i] -= res.dashpot_on_j.x;
       d.dash_fy[i] -= res.dashpot_on_j.y;
@@ -198,22 +202,25 @@ inline void stage_geometry(const PairKernelData& d, const Consts& c, std::int32_
       g.valid;
 }
 
-/// The contact law of the touching lanes (evaluate_contact); the opened springs' energy.
-template <bool Rolling>
+/// The contact law of the touching lanes (evaluate_contact); with Energy, the dissipation (the
+/// opened springs' energy included), else g.slip and g.roll stay 0.
+template <bool Rolling, bool Energy>
 inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, Group& g) {
   const __m512d zero = c.zero, sign = c.sign, minus_half = c.minus_half, hik = c.hik, dt = c.dt;
   const __mmask8 valid = g.valid, touch = g.touch;
   const __m512d fs_old = _mm512_maskz_loadu_pd(valid, d.fs + k);
   const __m512d m_old = _mm512_maskz_loadu_pd(valid, d.moment + k);
-  const __m512d irb2 = _mm512_maskz_loadu_pd(valid, d.inv_rbar2 + k);
-  // Energy of the springs of contacts that opened: f0^2 / (2 ks), m0^2 / (2 ks rbar^2), only
-  // where an open lane has a spring (elsewhere it is 0, and the touching lanes do not use it).
-  const __mmask8 open = valid & static_cast<__mmask8>(~touch);
-  __m512d open_slip = zero, open_roll = zero;
-  if (_mm512_mask_cmp_pd_mask(open, fs_old, zero, _CMP_NEQ_UQ) |
-      _mm512_mask_cmp_pd_mask(open, m_old, zero, _CMP_NEQ_UQ)) {
-    open_slip = _mm512_mul_pd(_mm512_mul_pd(fs_old, fs_old), hik);
-    open_roll = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(m_old, m_old), hik), irb2);
+  __m512d irb2 = zero, open_slip = zero, open_roll = zero;
+  if constexpr (Energy) {
+    irb2 = _mm512_maskz_loadu_pd(valid, d.inv_rbar2 + k);
+    // Energy of the springs of contacts that opened: f0^2 / (2 ks), m0^2 / (2 ks rbar^2), only
+    // where an open lane has a spring (elsewhere it is 0, and the touching lanes do not use it).
+    const __mmask8 open = valid & static_cast<__mmask8>(~touch);
+    if (_mm512_mask_cmp_pd_mask(open, fs_old, zero, _CMP_NEQ_UQ) |
+        _mm512_mask_cmp_pd_mask(open, m_old, zero, _CMP_NEQ_UQ)) {
+      open_slip = _mm512_mul_pd(_mm512_mul_pd(fs_old, fs_old), hik);
+      open_roll = _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(m_old, m_old), hik), irb2);
+    }
   }
   g.fx = g.fy = g.ti = g.tj = g.fs_new = g.m_new = g.fn = zero;
   g.slip = open_slip;
@@ -237,10 +244,14 @@ inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, 
   const __m512d fs_max = _mm512_mul_pd(c.mu, fnv);
   // clamp_abs: std::min(std::max(x, -m), m)
   const __m512d fs = _mm512_min_pd(fs_max, _mm512_max_pd(_mm512_xor_pd(fs_max, sign), fs_trial));
-  const __mmask8 sliding = _mm512_cmp_pd_mask(fs, fs_trial, _CMP_NEQ_UQ);
-  const __m512d e_s =
-      _mm512_fmsub_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(fs_old, fs)), du,
-                      _mm512_mul_pd(_mm512_fmsub_pd(fs, fs, _mm512_mul_pd(fs_old, fs_old)), hik));
+  __mmask8 sliding = 0;
+  __m512d e_s = zero;
+  if constexpr (Energy) {
+    sliding = _mm512_cmp_pd_mask(fs, fs_trial, _CMP_NEQ_UQ);
+    e_s =
+        _mm512_fmsub_pd(_mm512_mul_pd(minus_half, _mm512_add_pd(fs_old, fs)), du,
+                        _mm512_mul_pd(_mm512_fmsub_pd(fs, fs, _mm512_mul_pd(fs_old, fs_old)), hik));
+  }
   __m512d m = zero, e_r = zero, m_store = m_old;
   if constexpr (Rolling) {
     const __m512d rb = _mm512_maskz_loadu_pd(valid, d.rbar + k);
@@ -249,11 +260,13 @@ inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, 
     const __m512d m_trial = _mm512_fnmadd_pd(kr, dtheta, m_old);
     const __m512d m_max = _mm512_mul_pd(_mm512_mul_pd(c.mur, rb), fnv);
     m = _mm512_min_pd(m_max, _mm512_max_pd(_mm512_xor_pd(m_max, sign), m_trial));
-    const __m512d e = _mm512_fmsub_pd(
-        _mm512_mul_pd(minus_half, _mm512_add_pd(m_old, m)), dtheta,
-        _mm512_mul_pd(_mm512_mul_pd(_mm512_fmsub_pd(m, m, _mm512_mul_pd(m_old, m_old)), hik),
-                      irb2));
-    e_r = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(m, m_trial, _CMP_NEQ_UQ), e);
+    if constexpr (Energy) {
+      const __m512d e = _mm512_fmsub_pd(
+          _mm512_mul_pd(minus_half, _mm512_add_pd(m_old, m)), dtheta,
+          _mm512_mul_pd(_mm512_mul_pd(_mm512_fmsub_pd(m, m, _mm512_mul_pd(m_old, m_old)), hik),
+                        irb2));
+      e_r = _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(m, m_trial, _CMP_NEQ_UQ), e);
+    }
     m_store = m;
   }
   // force on j = fn n + fs t; torques -ri fs + m on i, -rj fs - m on j
@@ -264,18 +277,23 @@ inline void stage_law(const PairKernelData& d, const Consts& c, std::int32_t k, 
   g.fs_new = _mm512_maskz_mov_pd(touch, fs);
   g.m_new = _mm512_maskz_mov_pd(touch, m_store);
   g.fn = _mm512_maskz_mov_pd(touch, fnv);
-  g.slip = _mm512_mask_mov_pd(open_slip, touch, _mm512_maskz_mov_pd(sliding, e_s));
-  g.roll = _mm512_mask_mov_pd(open_roll, touch, e_r);
+  if constexpr (Energy) {
+    g.slip = _mm512_mask_mov_pd(open_slip, touch, _mm512_maskz_mov_pd(sliding, e_s));
+    g.roll = _mm512_mask_mov_pd(open_roll, touch, e_r);
+  }
 }
 
-/// The history, fn and the dissipation of the group.
+/// The history, fn and (with Energy) the dissipation of the group.
+template <bool Energy>
 inline void stage_store(const PairKernelData& d, std::int32_t k, const Group& g, __m512d& e_slip,
                         __m512d& e_roll) {
   _mm512_mask_storeu_pd(d.fs + k, g.valid, g.fs_new);
   _mm512_mask_storeu_pd(d.moment + k, g.valid, g.m_new);
   _mm512_mask_storeu_pd(d.fn + k, g.valid, g.fn);
-  e_slip = _mm512_mask_add_pd(e_slip, g.valid, e_slip, g.slip);
-  e_roll = _mm512_mask_add_pd(e_roll, g.valid, e_roll, g.roll);
+  if constexpr (Energy) {
+    e_slip = _mm512_mask_add_pd(e_slip, g.valid, e_slip, g.slip);
+    e_roll = _mm512_mask_add_pd(e_roll, g.valid, e_roll, g.roll);
+  }
 }
 
 /// Fixed point (see FixedPoint): each component rounded to an integer once, as the scalar loop
@@ -324,7 +342,7 @@ inline void stage_scatter(const PairKernelData& d, const Consts& c, const Group&
   }
 }
 
-template <bool Rolling>
+template <bool Rolling, bool Energy>
 PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi) {
   Consts c;
   c.zero = _mm512_setzero_pd();
@@ -350,17 +368,17 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
   for (; k + kLanes < hi; k += 2 * kLanes) {
     stage_geometry(d, c, k, hi, g[0]);
     stage_geometry(d, c, k + kLanes, hi, g[1]);
-    stage_law<Rolling>(d, c, k, g[0]);
-    stage_law<Rolling>(d, c, k + kLanes, g[1]);
-    stage_store(d, k, g[0], e_slip, e_roll);
-    stage_store(d, k + kLanes, g[1], e_slip, e_roll);
+    stage_law<Rolling, Energy>(d, c, k, g[0]);
+    stage_law<Rolling, Energy>(d, c, k + kLanes, g[1]);
+    stage_store<Energy>(d, k, g[0], e_slip, e_roll);
+    stage_store<Energy>(d, k + kLanes, g[1], e_slip, e_roll);
     stage_scatter(d, c, g[0]);
     stage_scatter(d, c, g[1]);
   }
   for (; k < hi; k += kLanes) {
     stage_geometry(d, c, k, hi, g[0]);
-    stage_law<Rolling>(d, c, k, g[0]);
-    stage_store(d, k, g[0], e_slip, e_roll);
+    stage_law<Rolling, Energy>(d, c, k, g[0]);
+    stage_store<Energy>(d, k, g[0], e_slip, e_roll);
     stage_scatter(d, c, g[0]);
   }
   alignas(64) std::array<double, kLanes> ps{}, pr{};
@@ -373,7 +391,9 @@ PairEnergy simd_range(const PairKernelData& d, std::int32_t lo, std::int32_t hi)
 
 PairEnergy pair_forces_simd(const PairKernelData& d, std::int32_t lo, std::int32_t hi) {
   if (d.c.dashpots) return pair_forces_scalar(d, lo, hi);
-  return d.c.rolling ? simd_range<true>(d, lo, hi) : simd_range<false>(d, lo, hi);
+  if (d.energy)
+    return d.c.rolling ? simd_range<true, true>(d, lo, hi) : simd_range<false, true>(d, lo, hi);
+  return d.c.rolling ? simd_range<true, false>(d, lo, hi) : simd_range<false, false>(d, lo, hi);
 }
 
 #else

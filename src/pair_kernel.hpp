@@ -74,6 +74,9 @@ struct PairKernelData {
   double* dash_t = nullptr;
   ContactConstants c;
   double dt = 0.0;
+  /// Sum the dissipation (false: skipped, and the returned PairEnergy is 0; forces, torques and
+  /// history are the same bits either way).
+  bool energy = true;
 };
 
 /// Dissipation of one range of contacts over this step [J/m].

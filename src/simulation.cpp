@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <thread>
@@ -267,6 +268,7 @@ PairKernelData Simulation::kernel_data() {
   d.dash_fx = dash_fx_.data();
   d.dash_fy = dash_fy_.data();
   d.dash_t = dash_t_.data();
+  d.energy = params_.energy_balance;
   return d;
 }
 
@@ -947,8 +949,10 @@ EnergyBudget Simulation::energy() const {
   EnergyBudget e;
   e.kinetic = kinetic_energy();
   e.strain = strain_energy();
-  e.friction = acc_.friction;
-  e.rolling = acc_.rolling;
+  // Without the ball-ball dissipation the sums hold the walls' part only: not a budget term.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  e.friction = params_.energy_balance ? acc_.friction : nan;
+  e.rolling = params_.energy_balance ? acc_.rolling : nan;
   e.local_damping = acc_.local_damping;
   e.dashpot = acc_.dashpot;
   e.wall_work = acc_.wall_work;

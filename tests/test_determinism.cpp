@@ -57,11 +57,13 @@ struct Sheared {
   std::size_t candidates = 0;
 };
 
-Sheared shear(int threads, std::int64_t steps, bool fused = true, double skin_fraction = -1.0) {
+Sheared shear(int threads, std::int64_t steps, bool fused = true, double skin_fraction = -1.0,
+              bool energy_balance = true) {
   omp_set_num_threads(threads);
   const Packed& k = packed();
   EngineParams engine = k.engine;
   engine.fused_step = fused;
+  engine.energy_balance = energy_balance;
   if (skin_fraction > 0.0) engine.skin_fraction = skin_fraction;
   Simulation sim(engine, k.p, make_shear_box(k.box));
   sim.set_time_step(0.3 * sim.critical_time_step());
@@ -137,6 +139,24 @@ TEST(Determinism, SameBitsForAnySkin) {
       EXPECT_NEAR(s.energy.friction, ref.energy.friction, 1e-12 * ref.energy.friction);
     }
   }
+}
+
+TEST(Determinism, WithoutTheEnergyBalanceTheSameBits) {
+  // "energy_balance": false skips the ball-ball dissipation sums and nothing else.
+  const std::int64_t steps = 3000;
+  const Sheared ref = shear(2, steps);
+  for (const bool fused : {true, false}) {
+    const Sheared s = shear(2, steps, fused, -1.0, false);
+    EXPECT_EQ(s.hash, ref.hash) << "fused " << fused;
+    EXPECT_EQ(s.platen_force, ref.platen_force);
+    EXPECT_TRUE(std::isnan(s.energy.friction));
+    EXPECT_TRUE(std::isnan(s.energy.rolling));
+    // Still booked (the three passes group the energy sums differently: equal to rounding).
+    const double tol = fused ? 0.0 : 1e-12;
+    EXPECT_NEAR(s.energy.local_damping, ref.energy.local_damping, tol * ref.energy.local_damping);
+    EXPECT_NEAR(s.energy.wall_work, ref.energy.wall_work, tol * std::fabs(ref.energy.wall_work));
+  }
+  EXPECT_GT(ref.energy.friction, 0.0);
 }
 
 // The skin set during a run (as a case may do per stage): the same state as with one skin.

@@ -152,6 +152,35 @@ TEST(PairKernel, SimdGivesTheScalarBitsOnRandomContacts) {
   }
 }
 
+TEST(PairKernel, WithoutTheEnergySumsTheForcesAndHistoryAreTheSameBits) {
+  // PairKernelData::energy false (a case's "energy_balance": false) skips the dissipation only:
+  // both loops give the bits of the loop with it, and no energy.
+  for (const bool rolling : {true, false}) {
+    const Scene base = random_scene(2000, 1500, 5);
+    const auto nc = static_cast<std::int32_t>(base.ci.size());
+    Scene ref = base;
+    const PairKernelData dr = bind(ref, rolling);
+    PairEnergy er;
+    for (int step = 0; step < 3; ++step) er = pair_forces_scalar(dr, 0, nc);
+    EXPECT_GT(er.slip, 0.0) << "the scene has sliding contacts";
+    for (const bool simd : {false, true}) {
+      if (simd && !pair_simd_available()) continue;
+      Scene a = base;
+      PairKernelData da = bind(a, rolling);
+      da.energy = false;
+      for (int step = 0; step < 3; ++step) {
+        const PairEnergy e = simd ? pair_forces_simd(da, 0, nc) : pair_forces_scalar(da, 0, nc);
+        EXPECT_EQ(e.slip, 0.0);
+        EXPECT_EQ(e.rolling, 0.0);
+      }
+      ASSERT_TRUE(same_bits(a.acc, ref.acc)) << "forces, simd " << simd;
+      ASSERT_TRUE(same_bits(a.fs, ref.fs)) << "shear history";
+      ASSERT_TRUE(same_bits(a.moment, ref.moment)) << "rolling history";
+      ASSERT_TRUE(same_bits(a.fn, ref.fn)) << "normal forces";
+    }
+  }
+}
+
 TEST(PairKernel, RecordsHoldEachParticlesStateInOneCacheLine) {
   // Every field of every record, and nothing outside the range touched; unpacking gives the
   // particles back.

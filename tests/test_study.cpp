@@ -9,6 +9,7 @@
 #include <map>
 #include <sstream>
 
+#include "case_config.hpp"
 #include "json_input.hpp"
 #include "study.hpp"
 #include "study_runner.hpp"
@@ -94,6 +95,26 @@ TEST(Study, OverridesAnyParameterAndMoreThanTwoDimensions) {
   const Study t = parse_study(k, "study.json");
   EXPECT_EQ(t.cases.size(), 6u);
   EXPECT_EQ(find_case(t, "fine-seed3")->config.specimen.seed, 3u);
+}
+
+TEST(Study, EnergyBalanceSwitchIsInTheIdentityOnlyWhenOff) {
+  // "energy_balance": false reaches the engine and the case's identity; left at its default the
+  // identity has no such key, as before the option (finished cases and checkpoints stay valid).
+  nlohmann::json j = base_study();
+  const Study on = parse_study(j, "study.json");
+  ASSERT_FALSE(on.cases.empty());
+  EXPECT_TRUE(on.cases[0].config.engine.energy_balance);
+  EXPECT_FALSE(case_to_json(on.cases[0].config).contains("energy_balance"));
+  j["base"]["energy_balance"] = false;
+  const Study off = parse_study(j, "study.json");
+  EXPECT_FALSE(off.cases[0].config.engine.energy_balance);
+  EXPECT_EQ(case_to_json(off.cases[0].config).at("energy_balance"), false);
+  EXPECT_NE(case_identity_json(off.cases[0].config), case_identity_json(on.cases[0].config));
+  // Read back from the resolved form.
+  EXPECT_FALSE(
+      parse_case(case_to_json(off.cases[0].config), "resolved.json").engine.energy_balance);
+  j["base"]["energy_balance"] = "no";
+  EXPECT_NE(error_of(j).find("/energy_balance"), std::string::npos) << error_of(j);
 }
 
 TEST(Study, BadMatricesAreErrorsNamingTheJsonPath) {
