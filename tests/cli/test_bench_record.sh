@@ -78,6 +78,22 @@ elif [[ -f here/rows/bench.csv ]]; then
 else
   fail "--record rows/bench.csv: no file written"
 fi
+# --no-energy-balance: another workload than the standard one, so its row is printed but never
+# appended to the --record file.
+rc=0
+(cd here && "${bench[@]}" --no-energy-balance --record rows/bench.csv) > noe.out 2> noe.err || rc=$?
+if [[ $rc -ne 0 ]]; then
+  fail "dem bench --no-energy-balance: exit code $rc: $(tail -n 3 noe.err)"
+else
+  lines=$(wc -l < here/rows/bench.csv)
+  row=$(grep -c '^20[0-9][0-9]-' noe.out || true)
+  if [[ $row -eq 1 && $lines -eq 3 ]]; then
+    pass "--no-energy-balance: the row printed, not recorded"
+  else
+    fail "--no-energy-balance: $row printed row(s), the file has $lines lines (3 expected)"
+  fi
+fi
+
 after=$(sha256sum < "$committed" 2> /dev/null || echo none)
 [[ $before == "$after" ]] || fail "$committed changed during the test"
 
