@@ -20,8 +20,8 @@ struct BenchOptions {
   /// Step in three passes (contacts, walls, integration) instead of the fused band pass: a
   /// diagnostic (per-phase times, the gain of the fusion); its row is never recorded.
   bool phased = false;
-  /// Skip the ball-ball dissipation sums (EngineParams::energy_balance false): what that option
-  /// saves; the row is never recorded (it is not the standard workload).
+  /// Skip the energy sums (EngineParams::energy_balance false): what that option saves; the row
+  /// is never recorded (it is not the standard workload).
   bool no_energy_balance = false;
   /// After the timed steps, time the ball-ball contact loop alone this many times (0: not).
   int kernel_reps = 0;

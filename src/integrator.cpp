@@ -132,6 +132,7 @@ IntegrateSums integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64
                              double& d2max) {
   const Vec2 g = d.g;
   const bool gravity = g.x != 0.0 || g.y != 0.0;
+  const bool energy = d.energy;
   const __m512d dt = _mm512_set1_pd(d.dt), half = _mm512_set1_pd(0.5);
   const __m512d minus_half = _mm512_set1_pd(-0.5);
   const __m512d neg_alpha = _mm512_set1_pd(-d.alpha);
@@ -183,13 +184,16 @@ IntegrateSums integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64
     const __m512d y1 = _mm512_fmadd_pd(vy1, dt, r[kRecY]);
     const __m512d th = _mm512_loadu_pd(d.theta + q);
     _mm512_storeu_pd(d.theta + q, _mm512_fmadd_pd(w1, dt, th));
-    const __m512d sx = _mm512_add_pd(vx0, vx1), sy = _mm512_add_pd(vy0, vy1);
-    const __m512d sw = _mm512_add_pd(w0, w1);
-    const __m512d work = _mm512_fmadd_pd(dtq, sw, _mm512_fmadd_pd(dfx, sx, _mm512_mul_pd(dfy, sy)));
-    damp = _mm512_add_pd(damp, _mm512_mul_pd(_mm512_mul_pd(work, minus_half), dt));
-    if (gravity) {
-      const __m512d gwork = _mm512_fmadd_pd(gx, sx, _mm512_mul_pd(gy, sy));
-      grav = _mm512_add_pd(grav, _mm512_mul_pd(_mm512_mul_pd(gwork, half), dt));
+    if (energy) {
+      const __m512d sx = _mm512_add_pd(vx0, vx1), sy = _mm512_add_pd(vy0, vy1);
+      const __m512d sw = _mm512_add_pd(w0, w1);
+      const __m512d work =
+          _mm512_fmadd_pd(dtq, sw, _mm512_fmadd_pd(dfx, sx, _mm512_mul_pd(dfy, sy)));
+      damp = _mm512_add_pd(damp, _mm512_mul_pd(_mm512_mul_pd(work, minus_half), dt));
+      if (gravity) {
+        const __m512d gwork = _mm512_fmadd_pd(gx, sx, _mm512_mul_pd(gy, sy));
+        grav = _mm512_add_pd(grav, _mm512_mul_pd(_mm512_mul_pd(gwork, half), dt));
+      }
     }
     const __m512d ddx = _mm512_sub_pd(x1, _mm512_loadu_pd(d.x_ref + q));
     const __m512d ddy = _mm512_sub_pd(y1, _mm512_loadu_pd(d.y_ref + q));
@@ -220,6 +224,7 @@ IntegrateSums integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64
     return combine_lanes(a, tail);
   };
   IntegrateSums out;
+  if (!energy) return out;
   out.damp = combine(damp, tail_damp);
   if (gravity) out.grav = combine(grav, tail_grav);
   return out;
@@ -247,6 +252,7 @@ IntegrateSums integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64
   }
   d2max = m2;
   IntegrateSums out;
+  if (!d.energy) return out;
   out.damp = combine_lanes(a, tail_damp);
   if (gravity) out.grav = combine_lanes(b, tail_grav);
   return out;

@@ -33,6 +33,7 @@ struct IntegrateData {
   double alpha = 0.0;         ///< local damping coefficient [-]
   Vec2 g{};                   ///< gravity [m/s^2]
   double grav_density = 0.0;  ///< gravitational mass / R^2: rho pi [kg/m^3]
+  bool energy = true;         ///< integrate_simd sums the works (false: returns 0 for both)
 };
 
 /// Eight lane sums a[0..7] and the sum of the elements past them, added in lane order.
@@ -66,7 +67,7 @@ struct IntegrateSums {
 void integrate_scalar(const IntegrateData& d, std::int64_t lo, std::int64_t hi, double* e_damp,
                       double* e_grav, double& d2max);
 /// The same update with AVX-512 where available: returns the lane_sum of the works that
-/// integrate_scalar writes per particle and raises d2max as it does.
+/// integrate_scalar writes per particle (0 without d.energy) and raises d2max as it does.
 IntegrateSums integrate_simd(const IntegrateData& d, std::int64_t lo, std::int64_t hi,
                              double& d2max);
 

@@ -294,8 +294,8 @@ int main(int argc, char** argv) {
               "Step in three passes over all particles (contacts, walls, integration) instead of "
               "the fused band pass: same trajectory, per-phase times; its row is never recorded");
   b->add_flag("--no-energy-balance", bench.no_energy_balance,
-              "Without the ball-ball dissipation sums (a case's \"energy_balance\": false): same "
-              "trajectory, what the sums cost; its row is never recorded");
+              "Without the energy sums (a case's \"energy_balance\": false): the same trajectory, "
+              "what the sums cost; its row is never recorded");
 
   try {
     app.parse(argc, argv);

@@ -232,6 +232,7 @@ IntegrateData Simulation::integrate_data() {
   d.alpha = params_.local_damping;
   d.g = params_.gravity;
   d.grav_density = params_.density * std::numbers::pi;
+  d.energy = params_.energy_balance;
   return d;
 }
 
@@ -949,14 +950,17 @@ EnergyBudget Simulation::energy() const {
   EnergyBudget e;
   e.kinetic = kinetic_energy();
   e.strain = strain_energy();
-  // Without the ball-ball dissipation the sums hold the walls' part only: not a budget term.
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  e.friction = params_.energy_balance ? acc_.friction : nan;
-  e.rolling = params_.energy_balance ? acc_.rolling : nan;
+  e.friction = acc_.friction;
+  e.rolling = acc_.rolling;
   e.local_damping = acc_.local_damping;
   e.dashpot = acc_.dashpot;
   e.wall_work = acc_.wall_work;
   e.gravity_work = acc_.gravity_work;
+  if (!params_.energy_balance) {
+    // Not booked (or only in part): no term of the budget but the two states.
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    e.friction = e.rolling = e.local_damping = e.dashpot = e.wall_work = e.gravity_work = nan;
+  }
   return e;
 }
 

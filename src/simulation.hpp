@@ -57,19 +57,21 @@ struct EngineParams {
   /// Evaluate the contacts and integrate band by band in one pass (false: three passes over all
   /// particles, the reference the fused pass is tested against; dashpots always use those).
   bool fused_step = true;
-  /// Book the dissipation of the ball-ball contacts' slip and rolling slip (the energy balance).
-  /// false: those sums are skipped (about 8 % of a step, results/bench/README.md) and energy()
-  /// reports friction and rolling as NaN; the trajectory is the same, bit for bit.
+  /// Keep the energy budget's dissipation and work terms (the energy balance). false: the sums
+  /// that cost time (the ball-ball slip and rolling slip, local damping and gravity work in the
+  /// vector loops: about 8 % of a step, results/bench/README.md) are skipped and energy()
+  /// reports every term but kinetic and strain as NaN; the trajectory is the same, bit for bit.
   bool energy_balance = true;
 };
 
 /// Cumulative energy terms [J per m thickness]. `kinetic` and `strain` are states; the others are
-/// accumulated from the start of the run.
+/// accumulated from the start of the run (NaN when the engine does not keep them, see
+/// EngineParams::energy_balance).
 struct EnergyBudget {
   double kinetic = 0.0;        ///< translational + rotational, with inertial (mass-scaled) masses
   double strain = 0.0;         ///< stored in normal, shear and rolling springs
-  double friction = 0.0;       ///< dissipated by Coulomb slip (NaN: not booked)
-  double rolling = 0.0;        ///< dissipated by rolling slip (NaN: not booked)
+  double friction = 0.0;       ///< dissipated by Coulomb slip
+  double rolling = 0.0;        ///< dissipated by rolling slip
   double local_damping = 0.0;  ///< dissipated by local damping
   double dashpot = 0.0;        ///< dissipated by viscous dashpots
   double wall_work = 0.0;      ///< work done on the particles by the walls

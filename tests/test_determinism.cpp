@@ -142,21 +142,22 @@ TEST(Determinism, SameBitsForAnySkin) {
 }
 
 TEST(Determinism, WithoutTheEnergyBalanceTheSameBits) {
-  // "energy_balance": false skips the ball-ball dissipation sums and nothing else.
+  // "energy_balance": false skips the energy sums and nothing else.
   const std::int64_t steps = 3000;
   const Sheared ref = shear(2, steps);
   for (const bool fused : {true, false}) {
     const Sheared s = shear(2, steps, fused, -1.0, false);
     EXPECT_EQ(s.hash, ref.hash) << "fused " << fused;
     EXPECT_EQ(s.platen_force, ref.platen_force);
-    EXPECT_TRUE(std::isnan(s.energy.friction));
-    EXPECT_TRUE(std::isnan(s.energy.rolling));
-    // Still booked (the three passes group the energy sums differently: equal to rounding).
-    const double tol = fused ? 0.0 : 1e-12;
-    EXPECT_NEAR(s.energy.local_damping, ref.energy.local_damping, tol * ref.energy.local_damping);
-    EXPECT_NEAR(s.energy.wall_work, ref.energy.wall_work, tol * std::fabs(ref.energy.wall_work));
+    for (const double term : {s.energy.friction, s.energy.rolling, s.energy.local_damping,
+                              s.energy.dashpot, s.energy.wall_work, s.energy.gravity_work})
+      EXPECT_TRUE(std::isnan(term));
+    // The states are still there, the same bits.
+    EXPECT_EQ(s.energy.kinetic, ref.energy.kinetic);
+    EXPECT_EQ(s.energy.strain, ref.energy.strain);
   }
   EXPECT_GT(ref.energy.friction, 0.0);
+  EXPECT_GT(ref.energy.local_damping, 0.0);
 }
 
 // The skin set during a run (as a case may do per stage): the same state as with one skin.

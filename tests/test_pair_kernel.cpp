@@ -449,6 +449,20 @@ TEST(Integrator, SimdGivesTheScalarBits) {
         ASSERT_TRUE(same_bits(sb.grav, gravity ? lane_sum(ga.data(), hi - lo) : 0.0));
         ASSERT_TRUE(same_bits(ma, mb));
         ASSERT_GT(ma, 0.0);
+        // Without the energy sums: the same update, no works.
+        AlignedDoubles rc = rec;
+        std::vector<double> tc = theta;
+        IntegrateData c = d;
+        c.rec = rc.data();
+        c.theta = tc.data();
+        c.energy = false;
+        double mc = 0.0;
+        const IntegrateSums sc = integrate_simd(c, lo, hi, mc);
+        ASSERT_TRUE(same_bits(rc, rb));
+        ASSERT_TRUE(same_bits(tc, tb));
+        ASSERT_TRUE(same_bits(mc, mb));
+        ASSERT_EQ(sc.damp, 0.0);
+        ASSERT_EQ(sc.grav, 0.0);
         // Only the range moved.
         for (std::int64_t q = 0; q < n; ++q) {
           const bool in = q >= lo && q < hi;
