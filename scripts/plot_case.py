@@ -19,6 +19,10 @@ A constant-volume case (shear.platen "fixed", docs/case-format.md) has no vertic
 its second panel is the stress path instead, shear stress against normal stress [kPa], from the
 confined state (marked) to the end.
 
+A shear to the critical state (shear.until "critical_state", docs/critical-state.md) has its last
+window shaded on the shear stress and vertical displacement panels: green with the window's mean
+tau / sigma_n and phi_cs where the steady state held, orange where the cap ended the shear.
+
 A case that is still running is drawn up to its last row, its specimen panel marked as not yet
 available. A folder without a readable timeseries.csv is refused with exit code 2.
 """
@@ -95,6 +99,31 @@ def stress_path(ax, ts):
     ax.set_xlim(left=0)
 
 
+def critical_state_window(ax_tau, ax_dy, summary, config, u):
+    """A shear to the critical state (shear.until, docs/critical-state.md): the last window
+    shaded on the tau and dy panels, labelled with its mean stress ratio and phi_cs, or with
+    "no steady state by the cap"."""
+    shear = (config or {}).get("shear") or {}
+    if shear.get("until") != "critical_state" or not summary or not len(u):
+        return
+    window = 1e3 * float(shear.get("steady_window", 0.001))
+    end = float(u.iloc[-1])
+    ratio = summary.get("critical_state_stress_ratio")
+    if summary.get("critical_state_reached"):
+        label = "critical state"
+        if ratio is not None:
+            label += (f": \u03c4/\u03c3$_n$ {ratio:.3f}, "
+                      f"\u03c6$_{{cs}}$ {np.degrees(np.arctan(ratio)):.1f}\u00b0")
+        color = "C2"
+    else:
+        label = f"no steady state by the cap ({end:.2f} mm)"
+        color = "C1"
+    for ax in (ax_tau, ax_dy):
+        if ax is not None:
+            ax.axvspan(end - window, end, color=color, alpha=0.15, label=label)
+    ax_tau.legend(fontsize=8)
+
+
 def draw(case_dir):
     """The figure of a case, or SystemExit(2) if it cannot be drawn."""
     ts = read_csv(case_dir / "timeseries.csv")
@@ -129,6 +158,8 @@ def draw(case_dir):
         axes[0][0].legend(fontsize=8)
     if constant_volume:
         stress_path(axes[0][1], ts)
+    critical_state_window(axes[0][0], axes[0][1] if not constant_volume else None, summary,
+                          config, u)
     ax = axes[1][1]
     ax.set_aspect("equal")
     snap = read_final(case_dir / "final.h5")

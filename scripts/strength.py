@@ -175,6 +175,28 @@ def fmt_ci(row, col, digits=1):
     return f"{v:.{digits}f}"
 
 
+def critical_state_lines(env, pts):
+    """The lines on shears to the critical state (shear.until, docs/critical-state.md): how many
+    of each group's cases reached it (the residual envelope of such a group is phi_cs, fitted over
+    those alone) and which did not; none for a study that shears to a displacement."""
+    if "critical_state_cases" not in env.columns or not (env.critical_state_cases > 0).any():
+        return []
+    out = ["", "The residual envelopes are **critical-state** envelopes (phi_cs): the shears ran "
+           "until tau / sigma_n and the volume were steady over a window (docs/critical-state.md), "
+           "and each fit is over the cases that reached it; the others ended at the cap and are "
+           "left out of it:", "", "| group | reached the critical state | did not (at the cap) |",
+           "|---|---|---|"]
+    for _, r in env.iterrows():
+        missed = []
+        if pts is not None and "critical_state_reached" in pts.columns:
+            g = pts[pts.group == r["group"]]
+            missed = [str(c) for c, v in zip(g["case"], g["critical_state_reached"])
+                      if str(v).lower() == "false"]
+        out.append(f"| {r['group']} | {int(r['critical_state_reached'])} of "
+                   f"{int(r['critical_state_cases'])} | {', '.join(missed) if missed else '-'} |")
+    return out
+
+
 def section(res, figures_dir, report_dir):
     """The "Strength parameters" section of the report (markdown), or None without envelope.csv."""
     if not available(res):
@@ -223,6 +245,7 @@ def section(res, figures_dir, report_dir):
                 cells.append(fmt_ci({"v": r[c], "v_ci95_low": r[f"{base}_ci95_low"],
                                      "v_ci95_high": r[f"{base}_ci95_high"]}, "v"))
             out.append("| " + " | ".join([str(r[d.parameter]) for d in dims] + cells) + " |")
+    out += critical_state_lines(env, pts)
     unfitted = [str(r["group"]) for _, r in env.iterrows() if not finite(r["peak_phi_deg"])]
     if unfitted:
         out += ["", f"No fit for {', '.join(unfitted)}: fewer than three normal stresses with a "

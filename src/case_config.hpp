@@ -48,6 +48,25 @@ enum class PlatenControl {
           ///< stress is the response, its change the equivalent pore pressure)
 };
 
+/// What ends the shear stage (docs/critical-state.md).
+enum class ShearEnd {
+  displacement,   ///< shear_displacement reached (the paper's test)
+  critical_state  ///< the steady state of SteadyStateParams holds, or shear_displacement (the cap)
+};
+
+/// The steady-state criterion of a shear to the critical state (docs/critical-state.md): over the
+/// rows of the last `window` of shear displacement, least-squares lines through tau / sigma_n and
+/// through the volume's measure (the platen's height under the servo; sigma_n / sigma_n at the
+/// first row under constant volume) against u.
+struct SteadyStateParams {
+  double window = 0.001;  ///< shear displacement the lines are fitted over [m]
+  /// The most the stress ratio's line may change over the window: |slope| x window [-].
+  double ratio_change = 0.05;
+  /// The most the volume may change: under the servo |d(dy)/du| (the dilation rate, tan psi)
+  /// [-]; under constant volume |slope of sigma_n / sigma_n0| x window [-].
+  double volume_change = 0.01;
+};
+
 struct OutputParams {
   double interval = 1e-5;  ///< shear displacement between time-series rows [m]
   /// Shear displacement between the snapshots of the series (snapshots/, snapshots.xdmf) [m];
@@ -73,6 +92,8 @@ struct CaseConfig {
   double shear_local_damping = -1.0;
   DampingReference shear_damping_reference = DampingReference::absolute;
   PlatenControl shear_platen = PlatenControl::servo;
+  ShearEnd shear_end = ShearEnd::displacement;
+  SteadyStateParams steady{};  ///< of ShearEnd::critical_state
   ConsolidationParams consolidation{};
   double servo_gain = 0.8;          ///< alpha_s of the platen [-]
   double servo_max_speed = 0.05;    ///< platen speed cap [m/s]

@@ -352,6 +352,27 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
              "height (constant volume) [-]",
              member<&CaseConfig::shear_platen>()),
       [](const CaseConfig& c) { return c.shear_platen == PlatenControl::fixed; }));
+  const auto critical = [](const CaseConfig& c) { return c.shear_end == ShearEnd::critical_state; };
+  t.push_back(written_when(choice("shear/until", {"displacement", "critical_state"}, protocol,
+                                  "what ends the shear: shear/displacement, or the steady state "
+                                  "(docs/critical-state.md) with shear/displacement as the cap [-]",
+                                  member<&CaseConfig::shear_end>()),
+                           critical));
+  t.push_back(written_when(quantity("shear/steady_window", Q::length, K::positive, protocol,
+                                    "shear displacement the steady-state lines are fitted over [m]",
+                                    member<&CaseConfig::steady, &SteadyStateParams::window>()),
+                           critical));
+  t.push_back(
+      written_when(simple("shear/steady_ratio_change", KeyKind::number, K::positive, protocol,
+                          "largest change of tau / sigma_n over the window, from its line [-]",
+                          member<&CaseConfig::steady, &SteadyStateParams::ratio_change>()),
+                   critical));
+  t.push_back(written_when(
+      simple("shear/steady_volume_change", KeyKind::number, K::positive, protocol,
+             "largest dilation rate d(dy)/du (constant volume: change of sigma_n / sigma_n0 over "
+             "the window) [-]",
+             member<&CaseConfig::steady, &SteadyStateParams::volume_change>()),
+      critical));
   t.push_back(simple("preparation/friction", KeyKind::number, K::non_negative, specimen,
                      "ball-ball friction while the specimen is made [-]",
                      member<&CaseConfig::specimen, &S::preparation_friction>()));

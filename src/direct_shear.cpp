@@ -577,7 +577,7 @@ class ShearStage final : public Stage {
       step_ = next;
     }
     record(run);
-    return step_ >= total_;
+    return done();
   }
   double fraction(const CaseRun&) const override {
     return total_ > 0 ? static_cast<double>(step_) / static_cast<double>(total_) : 1.0;
@@ -587,12 +587,21 @@ class ShearStage final : public Stage {
                        1e3 * c_.shear_displacement, 1e-3 * tau_);
   }
   void end(CaseRun& run) override {
+    const bool critical = c_.shear_end == ShearEnd::critical_state;
     run.records["shear"] = {
-        {"steps", total_},
+        {"steps", step_},
         {"criterion",
-         fmt::format("shear displacement {} m at {} m/s", c_.shear_displacement, c_.shear_speed)},
-        {"end_condition", fmt::format("sheared to u = {:.4f} mm in {} steps at {} m/s", 1e3 * u_,
-                                      total_, c_.shear_speed)}};
+         critical ? fmt::format("the steady state over {} m of shear displacement (stress ratio "
+                                "change <= {}, volume change <= {}), at most {} m at {} m/s",
+                                c_.steady.window, c_.steady.ratio_change, c_.steady.volume_change,
+                                c_.shear_displacement, c_.shear_speed)
+                  : fmt::format("shear displacement {} m at {} m/s", c_.shear_displacement,
+                                c_.shear_speed)},
+        {"end_condition", fmt::format("{} u = {:.4f} mm in {} steps at {} m/s",
+                                      !critical ? "sheared to"
+                                      : steady_ ? "the steady state held at"
+                                                : "no steady state by the cap:",
+                                      1e3 * u_, step_, c_.shear_speed)}};
     run.records["final"] = write_field_measurements(run, c_, "final");
     if (std::FILE* f = run.stream("velocity_profile.csv", "y_mm,vx_over_shear_speed\n")) {
       const std::vector<double> prof = velocity_profile_ratio();
@@ -643,6 +652,11 @@ class ShearStage final : public Stage {
     f("normal_stress_last", nullptr, s.sn_, false);
     f("normal_stress_at_peak", nullptr, s.peak_sn_, false);
     f("stress_ratio_peak", nullptr, s.ratio_peak_, false);
+    f("steady_window_rows", nullptr, s.window_rows_, false);
+    f("steady_reached", nullptr, s.steady_, false);
+    f("steady_disp", nullptr, s.steady_u_, false);
+    f("steady_ratio_change", nullptr, s.ratio_change_, false);
+    f("steady_volume_change", nullptr, s.volume_change_, false);
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
@@ -659,7 +673,21 @@ class ShearStage final : public Stage {
   double stress_ratio_peak() const { return ratio_peak_; }
   double min_dy() const { return min_dy_; }
   double tau() const { return tau_; }
-  double residual() const { return res_n_ ? res_sum_ / static_cast<double>(res_n_) : tau_; }
+  /// The residual shear stress [Pa]: the mean tau over the rows with u >= 0.9 x the shear
+  /// displacement; of a shear to the critical state, over the rows of the last window.
+  double residual() const {
+    if (c_.shear_end == ShearEnd::critical_state) return window_mean(3);
+    return res_n_ ? res_sum_ / static_cast<double>(res_n_) : tau_;
+  }
+  /// Of a shear to the critical state: whether the steady state held (the stage ended on it),
+  /// the shear displacement where it did [m], the mean tau / sigma_n over the last window [-],
+  /// and the last window's changes of the stress ratio and of the volume (SteadyStateParams;
+  /// -1: none, before a whole window).
+  bool steady() const { return steady_; }
+  double steady_disp() const { return steady_u_; }
+  double window_stress_ratio() const { return window_mean(1); }
+  double window_ratio_change() const { return ratio_change_; }
+  double window_volume_change() const { return volume_change_; }
   double mean_servo_error() const {
     return rows_ > 1 ? err_sum_ / static_cast<double>(rows_ - 1) : 0.0;
   }
@@ -727,6 +755,7 @@ class ShearStage final : public Stage {
       }
     }
     min_dy_ = std::min(min_dy_, dy);
+    if (!first && c_.shear_end == ShearEnd::critical_state) judge_steady_state(sn, dy);
     if (u_ >= 0.9 * c_.shear_displacement) {
       res_sum_ += tau_;
       ++res_n_;
@@ -741,13 +770,60 @@ class ShearStage final : public Stage {
     // of the rows' spacing), from the first row, and at the last row.
     if (run.has_outputs() && c_.output.snapshot_interval > 0) {
       const StepTrigger frames = frame_trigger(run);
-      if (frames.fires(step_) || step_ >= total_) {
+      if (frames.fires(step_) || done()) {
         fs::create_directories(run.dir() / "snapshots");
         snapshot(run, fmt::format("snapshots/shear_{:04d}", frames.index_at(step_)),
                  snapshot_attrs(run));
         write_series(run);
       }
     }
+  }
+
+  /// The stage's end: the shear displacement (the cap of a shear to the critical state) or the
+  /// steady state.
+  bool done() const { return step_ >= total_ || steady_; }
+
+  /// A shear to the critical state: the row joins the window (the rows of the last
+  /// steady.window of u) and, from u = 2 windows on, the lines through it say whether the steady
+  /// state holds (docs/critical-state.md).
+  void judge_steady_state(double sn, double dy) {
+    const SteadyStateParams& p = c_.steady;
+    const bool servo = c_.shear_platen == PlatenControl::servo;
+    const double volume = servo ? dy : (sn0_ != 0.0 ? sn / sn0_ : 0.0);
+    window_rows_.push_back({u_, sn != 0.0 ? tau_ / sn : 0.0, volume, tau_});
+    std::size_t drop = 0;
+    while (drop < window_rows_.size() && window_rows_[drop][0] < u_ - p.window) ++drop;
+    window_rows_.erase(window_rows_.begin(), window_rows_.begin() + static_cast<long>(drop));
+    if (u_ < 2.0 * p.window || window_rows_.size() < 3) return;
+    ratio_change_ = std::fabs(window_slope(1)) * p.window;
+    volume_change_ = std::fabs(window_slope(2)) * (servo ? 1.0 : p.window);
+    if (ratio_change_ <= p.ratio_change && volume_change_ <= p.volume_change) {
+      steady_ = true;
+      steady_u_ = u_;
+    }
+  }
+  /// The least-squares slope against u of column `k` of the window's rows.
+  double window_slope(int k) const {
+    double su = 0, sv = 0;
+    for (const auto& r : window_rows_) {
+      su += r[0];
+      sv += r[k];
+    }
+    const double n = static_cast<double>(window_rows_.size());
+    const double mu = su / n, mv = sv / n;
+    double suu = 0, suv = 0;
+    for (const auto& r : window_rows_) {
+      suu += (r[0] - mu) * (r[0] - mu);
+      suv += (r[0] - mu) * (r[k] - mv);
+    }
+    return suu > 0.0 ? suv / suu : 0.0;
+  }
+  /// The mean of column `k` of the window's rows (NaN: none).
+  double window_mean(int k) const {
+    if (window_rows_.empty()) return std::numeric_limits<double>::quiet_NaN();
+    double sum = 0;
+    for (const auto& r : window_rows_) sum += r[k];
+    return sum / static_cast<double>(window_rows_.size());
   }
 
   /// A sample of the velocity profile for the mean-flow damping reference (the last
@@ -830,6 +906,12 @@ class ShearStage final : public Stage {
   double diff_sum_ = 0, peak_lower_ = -1e300;
   std::vector<double> prof_avx_ = std::vector<double>(kVelocityStrips, 0.0);
   std::vector<double> prof_a_ = std::vector<double>(kVelocityStrips, 0.0);
+  /// Of a shear to the critical state: the rows of the last window (u, tau / sigma_n, the
+  /// volume's measure, tau), whether the steady state held and where, the last changes judged.
+  std::vector<std::array<double, 4>> window_rows_;
+  bool steady_ = false;
+  /// -1: none (not NaN: the checkpoint's JSON holds no NaN).
+  double steady_u_ = -1.0, ratio_change_ = -1.0, volume_change_ = -1.0;
   std::int64_t ref_every_ = 0;  ///< steps between samples of the damping reference (0: none)
   std::vector<std::vector<double>> ref_samples_;  ///< the window: per sample the strips' sums of
                                                   ///< area v_x, area v_y, area omega, area
@@ -906,6 +988,13 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
         "the peak at u = {:.3f} mm lies in the last {:.0f} % of the shear ({:g} mm): the test may "
         "not have reached it",
         u_peak, 100.0 * (1.0 - kQuality.peak_fraction), 1e3 * c.shear_displacement));
+  if (c.shear_end == ShearEnd::critical_state && !summary.value("critical_state_reached", false))
+    out.push_back(fmt::format(
+        "no steady state by the cap u = {:g} mm: over the last {:g} mm the stress ratio changed "
+        "by {:.3g} (bound {:g}) and the volume by {:.3g} (bound {:g}); the residual is not the "
+        "critical state (docs/critical-state.md)",
+        1e3 * c.shear_displacement, 1e3 * c.steady.window, num("critical_state_ratio_change"),
+        c.steady.ratio_change, num("critical_state_volume_change"), c.steady.volume_change));
   const double energy = num("shear_energy_balance_error");
   if (std::fabs(energy) > kQuality.energy_balance)
     out.push_back(fmt::format("energy balance over the shear off by {:.2g} (bound {:g})", energy,
@@ -1143,6 +1232,17 @@ nlohmann::json case_summary(const CaseConfig& c, const Simulation& sim, const Sh
     summary["normal_stress_at_peak_kPa"] = 1e-3 * shear.normal_stress_at_peak();
     summary["normal_stress_change_kPa"] = 1e-3 * (last - first);
     summary["stress_ratio_peak"] = shear.stress_ratio_peak();
+  }
+  if (c.shear_end == ShearEnd::critical_state) {
+    // docs/critical-state.md: the residual columns then mean the critical state.
+    const auto number = [](double x) {
+      return std::isfinite(x) && x >= 0.0 ? nlohmann::json(x) : nlohmann::json(nullptr);
+    };
+    summary["critical_state_reached"] = shear.steady();
+    summary["critical_state_disp_mm"] = number(1e3 * shear.steady_disp());
+    summary["critical_state_stress_ratio"] = number(shear.window_stress_ratio());
+    summary["critical_state_ratio_change"] = number(shear.window_ratio_change());
+    summary["critical_state_volume_change"] = number(shear.window_volume_change());
   }
   return summary;
 }

@@ -262,6 +262,12 @@ std::vector<Envelope> study_envelopes(const Study& s,
     p.residual_kPa = summary_number(sum->second, "residual_shear_stress_kPa");
     p.secant_peak_deg = kDeg * std::atan(p.peak_kPa / p.sigma_kPa);
     p.dilatancy = peak_dilatancy_of_file(dir / c.id / "timeseries.csv");
+    const auto reached = sum->second.find("critical_state_reached");
+    if (reached != sum->second.end() && reached->is_boolean()) {
+      p.critical_state = reached->get<bool>();
+      ++e.critical_state_cases;
+      if (*p.critical_state) ++e.critical_state_reached;
+    }
     e.points.push_back(std::move(p));
   }
   for (Envelope& e : out) {
@@ -271,7 +277,8 @@ std::vector<Envelope> study_envelopes(const Study& s,
         sp.push_back(p.sigma_kPa);
         tp.push_back(p.peak_kPa);
       }
-      if (std::isfinite(p.residual_kPa)) {
+      // Of shears to the critical state, only those that reached it make phi_cs.
+      if (std::isfinite(p.residual_kPa) && p.critical_state.value_or(true)) {
         sr.push_back(p.sigma_kPa);
         tr.push_back(p.residual_kPa);
       }
@@ -316,7 +323,7 @@ std::string envelope_csv(const Study& s, const std::vector<Envelope>& envelopes)
   for (double sg : stresses)
     t += mi_cols(fmt::format("phi_secant_peak_deg_sn{}kPa", stress_text(sg)));
   for (double sg : stresses) t += mi_cols(fmt::format("psi_peak_deg_sn{}kPa", stress_text(sg)));
-  t += "\n";
+  t += ",critical_state_cases,critical_state_reached\n";
   const auto mi = [](const MeanInterval& r) {
     return fmt::format(",{},{},{},{},{}", csv_number(r.mean), csv_number(r.sd), r.n,
                        csv_number(r.low), csv_number(r.high));
@@ -342,7 +349,7 @@ std::string envelope_csv(const Study& s, const std::vector<Envelope>& envelopes)
     t += mi(e.psi_all);
     for (const auto& r : e.secant_peak) t += mi(r);
     for (const auto& r : e.psi) t += mi(r);
-    t += "\n";
+    t += fmt::format(",{},{}\n", e.critical_state_cases, e.critical_state_reached);
   }
   return t;
 }
@@ -353,18 +360,19 @@ std::string envelope_points_csv(const Study& s, const std::vector<Envelope>& env
   for (std::size_t j = 0; j < s.dimensions.size(); ++j)
     if (static_cast<int>(j) != k) t += "," + s.dimensions[j].parameter;
   t += ",replicate,seed,normal_stress_kPa,peak_shear_stress_kPa,residual_shear_stress_kPa,"
-       "phi_secant_peak_deg,psi_peak_deg,psi_at_shear_disp_mm\n";
+       "phi_secant_peak_deg,psi_peak_deg,psi_at_shear_disp_mm,critical_state_reached\n";
   for (const Envelope& e : envelopes)
     for (const EnvelopePoint& p : e.points) {
       t += e.group + "," + p.id;
       for (std::size_t j = 0; j < s.dimensions.size(); ++j)
         if (static_cast<int>(j) != k)
           t += fmt::format(",{}", dimension_value_text(e.params[s.dimensions[j].parameter]));
-      t += fmt::format(",{},{},{},{},{},{},{},{}\n", p.replicate, p.seed, csv_number(p.sigma_kPa),
-                       csv_number(p.peak_kPa), csv_number(p.residual_kPa),
+      t += fmt::format(",{},{},{},{},{},{},{},{},{}\n", p.replicate, p.seed,
+                       csv_number(p.sigma_kPa), csv_number(p.peak_kPa), csv_number(p.residual_kPa),
                        csv_number(p.secant_peak_deg),
                        p.dilatancy ? csv_number(p.dilatancy->psi_deg) : std::string(),
-                       p.dilatancy ? csv_number(p.dilatancy->at_shear_disp_mm) : std::string());
+                       p.dilatancy ? csv_number(p.dilatancy->at_shear_disp_mm) : std::string(),
+                       p.critical_state ? (*p.critical_state ? "true" : "false") : "");
     }
   return t;
 }

@@ -103,6 +103,9 @@ struct EnvelopePoint {
   double peak_kPa = NAN, residual_kPa = NAN;  ///< NaN if the summary lacks them
   double secant_peak_deg = NAN;               ///< atan(peak / sigma_n)
   std::optional<Dilatancy> dilatancy;
+  /// Of a shear to the critical state (shear.until): whether the steady state held; none for a
+  /// shear to a displacement.
+  std::optional<bool> critical_state;
 };
 
 /// The envelope of one combination of the values of the study's other dimensions.
@@ -112,10 +115,14 @@ struct Envelope {
   std::vector<double> stresses_kPa;   ///< the study's normal stresses, ascending
   std::vector<EnvelopePoint> points;  ///< the cases with a summary, in case order
   std::size_t cases = 0;              ///< cases of the group in the study
+  /// The residual fit: over every point, or, when the group's cases shear to the critical state,
+  /// over those that reached it (phi_cs; docs/critical-state.md).
   MohrCoulomb peak, residual;
-  std::vector<MeanInterval> secant_peak;  ///< atan(peak / sigma_n) per normal stress [deg]
-  std::vector<MeanInterval> psi;          ///< peak dilatancy angle per normal stress [deg]
-  MeanInterval psi_all;                   ///< over every case of the group [deg]
+  std::size_t critical_state_cases = 0;    ///< points that sheared to the critical state
+  std::size_t critical_state_reached = 0;  ///< of them, those where the steady state held
+  std::vector<MeanInterval> secant_peak;   ///< atan(peak / sigma_n) per normal stress [deg]
+  std::vector<MeanInterval> psi;           ///< peak dilatancy angle per normal stress [deg]
+  MeanInterval psi_all;                    ///< over every case of the group [deg]
 };
 
 /// The index of the study's normal_stress dimension, or -1.

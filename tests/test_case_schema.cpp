@@ -383,6 +383,10 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"shear.local_damping", ""},
       {"shear.platen", ""},  // added with the key (constant volume), dimensionless
       {"shear.speed", "m_per_s"},
+      {"shear.steady_ratio_change", ""},  // added with the keys (critical state)
+      {"shear.steady_volume_change", ""},
+      {"shear.steady_window", "m"},
+      {"shear.until", ""},
       {"skin_fraction", ""},
       {"timestep.safety", ""},
   };

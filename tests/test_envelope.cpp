@@ -224,12 +224,14 @@ Folder folder(const std::vector<double>& mus, const std::vector<double>& stresse
   return f;
 }
 
-/// A done case: its peak and residual shear stress, and a series dilating at `slope`.
-void done_case(const Folder& f, const std::string& id, double peak, double residual, double slope) {
-  write(f.results / id / "summary.json", nlohmann::json({{"case", id},
-                                                         {"peak_shear_stress_kPa", peak},
-                                                         {"residual_shear_stress_kPa", residual}})
-                                             .dump());
+/// A done case: its peak and residual shear stress, and a series dilating at `slope`; `steady`:
+/// sheared to the critical state, and whether it reached it.
+void done_case(const Folder& f, const std::string& id, double peak, double residual, double slope,
+               std::optional<bool> steady = std::nullopt) {
+  nlohmann::json summary = {
+      {"case", id}, {"peak_shear_stress_kPa", peak}, {"residual_shear_stress_kPa", residual}};
+  if (steady) summary["critical_state_reached"] = *steady;
+  write(f.results / id / "summary.json", summary.dump());
   write(f.results / id / "status.json", R"({"state": "done"})");
   std::vector<double> u, v;
   series(slope, u, v);
@@ -335,6 +337,37 @@ TEST(EnvelopeCollect, EnvelopeCsvHoldsTheFitsOfEachGroupComputedByHand) {
   EXPECT_EQ(pts[1]["normal_stress_kPa"], "50");
   EXPECT_EQ(pts[1]["peak_shear_stress_kPa"], "44");
   EXPECT_NEAR(num(pts[1]["psi_peak_deg"]), kDeg * std::atan(0.22), 1e-9);
+  EXPECT_EQ(pts[1]["critical_state_reached"], "");  // sheared to a displacement
+  EXPECT_EQ(a["critical_state_cases"], "0");
+  fs::remove_all(f.root);
+}
+
+TEST(EnvelopeCollect, TheCriticalStateEnvelopeFitsTheCasesThatReachedIt) {
+  const Folder f = folder({0.0}, {50000, 100000, 200000});
+  // Six shears to the critical state; the second at 100 kPa did not reach it (its residual, 90,
+  // would pull the line up).
+  done_case(f, "coarse-mur0-sn50000", 40, 30, 0.2, true);
+  done_case(f, "coarse-mur0-sn50000-rep2", 41, 31, 0.2, true);
+  done_case(f, "coarse-mur0-sn100000", 70, 55, 0.2, true);
+  done_case(f, "coarse-mur0-sn100000-rep2", 72, 90, 0.2, false);
+  done_case(f, "coarse-mur0-sn200000", 130, 101, 0.2, true);
+  done_case(f, "coarse-mur0-sn200000-rep2", 128, 104, 0.2, true);
+  std::string out;
+  ASSERT_EQ(collect(f, &out), 0);
+  auto rows = read_csv(f.results / "envelope.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  auto a = rows[0];
+  EXPECT_EQ(a["#fields"], a["#header"]);
+  EXPECT_EQ(a["critical_state_cases"], "6");
+  EXPECT_EQ(a["critical_state_reached"], "5");
+  const HandLine h = hand_line({50, 50, 100, 200, 200}, {30, 31, 55, 101, 104});
+  EXPECT_EQ(a["residual_n"], "5");
+  EXPECT_NEAR(num(a["residual_phi_deg"]), kDeg * std::atan(h.b), 1e-9);
+  EXPECT_EQ(a["peak_n"], "6");  // the peak takes every case
+  auto pts = read_csv(f.results / "envelope_points.csv");
+  ASSERT_EQ(pts.size(), 6u);
+  EXPECT_EQ(pts[3]["critical_state_reached"], "false");
+  EXPECT_EQ(pts[0]["critical_state_reached"], "true");
   fs::remove_all(f.root);
 }
 

@@ -39,3 +39,34 @@ def test_drained_case_draws_the_vertical_displacement(tmp_path):
     ax = fig.axes[1]
     assert ax.get_xlabel() == "shear displacement [mm]"
     assert "vertical displacement" in ax.get_ylabel()
+
+
+def make_critical_state_case(root, reached):
+    d = make_case(root, "servo")
+    (d / "config.resolved.json").write_text(json.dumps(
+        {"name": "cs", "shear": {"until": "critical_state", "steady_window": 0.0002}}))
+    (d / "summary.json").write_text(json.dumps(
+        {"critical_state_reached": reached, "critical_state_stress_ratio": 0.5}))
+    return d
+
+
+def test_critical_state_case_shades_its_last_window(tmp_path):
+    for reached in (True, False):
+        root = tmp_path / str(reached)
+        root.mkdir()
+        fig = pc.draw(make_critical_state_case(root, reached))
+        for ax in fig.axes[:2]:
+            spans = [p for p in ax.patches if p.get_label() and not p.get_label().startswith("_")]
+            assert len(spans) == 1
+            x = spans[0].get_xy()[:, 0]
+            assert np.isclose(x.min(), 0.4) and np.isclose(x.max(), 0.6)  # the last 0.2 mm
+        label = fig.axes[0].patches[0].get_label()
+        if reached:
+            assert "0.500" in label and "26.6" in label  # atan(0.5) = 26.57 degrees
+        else:
+            assert "no steady state by the cap (0.60 mm)" in label
+
+
+def test_drained_case_has_no_window(tmp_path):
+    fig = pc.draw(make_case(tmp_path, "servo"))
+    assert not fig.axes[0].patches

@@ -1,0 +1,214 @@
+// The shear to the critical state (shear.until "critical_state", docs/critical-state.md): the
+// stage ends at the first row where the steady state holds (recomputed here from timeseries.csv
+// with an independent least-squares fit), the residual is the mean tau over the last window, a
+// shear whose criterion cannot hold runs to its cap and says so, and a run stopped mid-window
+// resumes to the same bits.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "case_config.hpp"
+#include "direct_shear.hpp"
+#include "test_support.hpp"
+
+namespace gs {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// studies/cases/small-coarse.json's specimen (mu_r 0.2, 0.03 m/s, mean-flow damping) sheared to
+/// the critical state over windows of 0.5 mm (the default bounds), at most 3 mm.
+constexpr double kRatioChange = 0.05, kVolumeChange = 0.01;
+CaseConfig cs_case(double ratio_change = kRatioChange, const std::string& platen = "servo") {
+  nlohmann::json patch = {
+      {"box", {{"extension_length", 0.004}}},
+      {"contact", {{"ball_ball", {{"rolling_friction", 0.2}}}}},
+      {"shear",
+       {{"speed", 0.03},
+        {"displacement", 0.003},
+        {"damping_reference", "mean_flow"},
+        {"platen", platen},
+        {"until", "critical_state"},
+        {"steady_window", 0.0005},
+        {"steady_ratio_change", ratio_change},
+        {"steady_volume_change", kVolumeChange}}},
+      {"preparation", {{"steps_per_increment", 2000}, {"max_equilibrium_steps", 20000}}},
+      {"consolidation", {{"min_steps", 5000}, {"max_steps", 200000}}},
+      {"output", {{"interval", 1e-5}, {"circle_rows", 2}, {"circle_cols", 4}}}};
+  return parse_case(test::small_case_json(1, patch), "cs.json");
+}
+
+struct Rows {
+  std::vector<double> u, tau, sn, dy;  ///< [mm], [kPa], [kPa], [mm]
+};
+
+fs::path fresh(const std::string& tag) {
+  const fs::path dir = fs::temp_directory_path() / ("gs_test_cs_" + tag);
+  fs::remove_all(dir);
+  return dir;
+}
+
+nlohmann::json run(const CaseConfig& c, const fs::path& dir, int stop_advances = -1) {
+  CaseRunOptions o;
+  o.out_dir = dir.string();
+  o.progress = false;
+  if (stop_advances >= 0) {
+    o.stop_stage = 2;
+    o.stop_advances = stop_advances;
+  }
+  omp_set_num_threads(1);
+  return run_direct_shear(c, o);
+}
+
+std::string read_all(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Rows read_rows(const fs::path& dir) {
+  const std::vector<std::string> names = timeseries_column_names();
+  const auto col = [&](const std::string& n) {
+    return static_cast<std::size_t>(std::find(names.begin(), names.end(), n) - names.begin());
+  };
+  const std::size_t iu = col("shear_disp_mm"), it = col("shear_stress_kPa"),
+                    is = col("normal_stress_kPa"), iy = col("vertical_disp_mm");
+  EXPECT_LT(iy, names.size());
+  Rows r;
+  std::ifstream in(dir / "timeseries.csv");
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+    r.u.push_back(v.at(iu));
+    r.tau.push_back(v.at(it));
+    r.sn.push_back(v.at(is));
+    r.dy.push_back(v.at(iy));
+  }
+  return r;
+}
+
+/// The least-squares slope of y against x over the rows [a, b].
+double slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t a,
+             std::size_t b) {
+  const double n = static_cast<double>(b - a + 1);
+  double mx = 0, my = 0;
+  for (std::size_t i = a; i <= b; ++i) mx += x[i] / n, my += y[i] / n;
+  double sxx = 0, sxy = 0;
+  for (std::size_t i = a; i <= b; ++i) {
+    sxx += (x[i] - mx) * (x[i] - mx);
+    sxy += (x[i] - mx) * (y[i] - my);
+  }
+  return sxy / sxx;
+}
+
+/// The criterion at row `i` from the CSV's rows: (the stress ratio's change over the window, the
+/// dilation rate), or (-1, -1) before two windows. Rows after the first only, within the window.
+std::pair<double, double> judged_at(const Rows& r, std::size_t i, double window_mm) {
+  if (r.u[i] < 2.0 * window_mm - 1e-4) return {-1.0, -1.0};
+  std::size_t a = i;
+  while (a > 1 && r.u[a - 1] >= r.u[i] - window_mm - 1e-6) --a;
+  std::vector<double> ratio(r.u.size());
+  for (std::size_t k = 0; k < r.u.size(); ++k) ratio[k] = r.tau[k] / r.sn[k];
+  return {std::fabs(slope(r.u, ratio, a, i)) * window_mm, std::fabs(slope(r.u, r.dy, a, i))};
+}
+
+TEST(CriticalState, EndsAtTheFirstRowWhereTheSteadyStateHolds) {
+  const CaseConfig c = cs_case();
+  const fs::path dir = fresh("steady");
+  const nlohmann::json s = run(c, dir);
+  const Rows r = read_rows(dir);
+  ASSERT_TRUE(s["critical_state_reached"].get<bool>()) << s["stages"]["shear"].dump();
+  const double u_end = s["critical_state_disp_mm"].get<double>();
+  // Before the cap, and the last row is where it held.
+  EXPECT_LT(u_end, 3.0 - 0.01);
+  EXPECT_NEAR(r.u.back(), u_end, 1e-5);
+  // The criterion recomputed from the CSV (5 decimals): below its bounds at the last row, as the
+  // summary says (within the CSV's rounding), and not below them at any earlier row from two
+  // windows on (a 2 % margin for the rounding).
+  const auto [ratio_change, dilation] = judged_at(r, r.u.size() - 1, 0.5);
+  EXPECT_NEAR(ratio_change, s["critical_state_ratio_change"].get<double>(), 2e-4);
+  EXPECT_NEAR(dilation, s["critical_state_volume_change"].get<double>(), 2e-4);
+  EXPECT_LE(ratio_change, kRatioChange * 1.02);
+  EXPECT_LE(dilation, kVolumeChange * 1.02);
+  // No earlier row from two windows on passed (a 2 % margin for the rounding).
+  int earlier = 0;
+  for (std::size_t i = 1; i + 1 < r.u.size(); ++i) {
+    const auto [rc, dr] = judged_at(r, i, 0.5);
+    if (rc >= 0.0 && rc <= kRatioChange * 0.98 && dr <= kVolumeChange * 0.98) ++earlier;
+  }
+  EXPECT_EQ(earlier, 0);
+  // The residual is the mean tau of the rows of the last window, the ratio their tau / sigma_n.
+  double tau_sum = 0, ratio_sum = 0;
+  int n = 0;
+  for (std::size_t i = 1; i < r.u.size(); ++i)
+    if (r.u[i] >= u_end - 0.5 - 1e-6) tau_sum += r.tau[i], ratio_sum += r.tau[i] / r.sn[i], ++n;
+  ASSERT_GT(n, 40);
+  EXPECT_NEAR(s["residual_shear_stress_kPa"].get<double>(), tau_sum / n, 1e-4);
+  EXPECT_NEAR(s["critical_state_stress_ratio"].get<double>(), ratio_sum / n, 1e-5);
+  EXPECT_TRUE(s["quality_reasons"].empty()) << s["quality_reasons"].dump();
+  fs::remove_all(dir);
+}
+
+TEST(CriticalState, ACriterionThatCannotHoldRunsToTheCapAndSaysSo) {
+  const fs::path dir = fresh("cap");
+  const nlohmann::json s = run(cs_case(1e-9), dir);
+  EXPECT_FALSE(s["critical_state_reached"].get<bool>());
+  EXPECT_TRUE(s["critical_state_disp_mm"].is_null());
+  const Rows r = read_rows(dir);
+  EXPECT_NEAR(r.u.back(), 3.0, 0.01);
+  bool said = false;
+  for (const auto& reason : s["quality_reasons"])
+    said |= reason.get<std::string>().find("no steady state by the cap") != std::string::npos;
+  EXPECT_TRUE(said) << s["quality_reasons"].dump();
+  fs::remove_all(dir);
+}
+
+TEST(CriticalState, ConstantVolumeJudgesTheNormalStress) {
+  const fs::path dir = fresh("cv");
+  const nlohmann::json s = run(cs_case(kRatioChange, "fixed"), dir);
+  const Rows r = read_rows(dir);
+  // The volume's measure is sigma_n / sigma_n0: its line's change over the window, recomputed.
+  std::size_t a = r.u.size() - 1;
+  while (a > 1 && r.u[a - 1] >= r.u.back() - 0.5 - 1e-6) --a;
+  std::vector<double> rel(r.sn.size());
+  for (std::size_t k = 0; k < r.sn.size(); ++k) rel[k] = r.sn[k] / r.sn[0];
+  const double change = std::fabs(slope(r.u, rel, a, r.u.size() - 1)) * 0.5;
+  EXPECT_NEAR(change, s["critical_state_volume_change"].get<double>(), 2e-4);
+  if (s["critical_state_reached"].get<bool>()) {
+    EXPECT_LE(change, kVolumeChange * 1.02);
+  } else {
+    EXPECT_GT(change, 0.0);
+  }
+  for (double dy : r.dy) EXPECT_EQ(dy, 0.0);
+  fs::remove_all(dir);
+}
+
+TEST(CriticalState, StoppedMidWindowResumesToTheSameBits) {
+  const CaseConfig c = cs_case();
+  const fs::path straight = fresh("straight");
+  const nlohmann::json s0 = run(c, straight);
+  ASSERT_FALSE(s0.is_null());
+  // Each advance of the shear is a row (1e-5 m): 130 rows is past two windows of 0.5 mm.
+  for (const int advances : {30, 130}) {
+    const fs::path d = fresh("resumed_" + std::to_string(advances));
+    EXPECT_TRUE(run(c, d, advances).is_null());
+    ASSERT_TRUE(fs::exists(d / "checkpoint.h5"));
+    const nlohmann::json s1 = run(c, d);
+    ASSERT_FALSE(s1.is_null());
+    for (const char* f : {"summary.json", "timeseries.csv"})
+      EXPECT_EQ(read_all(d / f), read_all(straight / f)) << f << " after " << advances;
+    fs::remove_all(d);
+  }
+  fs::remove_all(straight);
+}
+
+}  // namespace
+}  // namespace gs
