@@ -19,6 +19,9 @@ A constant-volume case (shear.platen "fixed", docs/case-format.md) has no vertic
 its second panel is the stress path instead, shear stress against normal stress [kPa], from the
 confined state (marked) to the end.
 
+A cyclic shear (shear.cyclic_amplitude, docs/cyclic.md) draws its hysteresis loops in the same
+panels (tau and dy against u, which goes back and forth between +-A).
+
 A shear to the critical state (shear.until "critical_state", docs/critical-state.md) has its last
 window shaded on the shear stress and vertical displacement panels: green with the window's mean
 tau / sigma_n and phi_cs where the steady state held, orange where the cap ended the shear.

@@ -105,10 +105,17 @@ void check_case_bounds(const CaseConfig& c, const std::string& file, const std::
   check_steps(static_cast<double>(c.consolidation.max_steps), at + "/consolidation/max_steps");
   const double dt = estimated_case_time_step(c);
   const double v = c.shear_speed;
-  const double shear_steps = std::ceil(c.shear_displacement / (v * dt));
-  check_steps(shear_steps, fmt::format("{}/shear: displacement {:.3g} m at {:.3g} m/s with a time "
-                                       "step of about {:.3g} s",
-                                       at, c.shear_displacement, v, dt));
+  const bool cyclic = c.cyclic.amplitude > 0.0;
+  const double shear_steps =
+      cyclic ? 4.0 * c.cyclic.cycles * std::max(1.0, std::round(c.cyclic.amplitude / (v * dt)))
+             : std::ceil(c.shear_displacement / (v * dt));
+  check_steps(shear_steps,
+              cyclic ? fmt::format("{}/shear: {} cycles of {:.3g} m at {:.3g} m/s with a time "
+                                   "step of about {:.3g} s",
+                                   at, c.cyclic.cycles, c.cyclic.amplitude, v, dt)
+                     : fmt::format("{}/shear: displacement {:.3g} m at {:.3g} m/s with a time "
+                                   "step of about {:.3g} s",
+                                   at, c.shear_displacement, v, dt));
   // Rows of the outputs: the time series (one row per output interval of shear), the field
   // measurements (consolidated and final states).
   const double every = std::max(1.0, std::round(c.output.interval / (v * dt)));

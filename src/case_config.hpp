@@ -67,6 +67,13 @@ struct SteadyStateParams {
   double volume_change = 0.01;
 };
 
+/// Cyclic direct shear (docs/cyclic.md): the upper box goes from its start to +amplitude, back
+/// through the start to -amplitude and back to the start, `cycles` times, at the shear speed.
+struct CyclicParams {
+  double amplitude = 0.0;  ///< [m]; 0: a monotonic shear (the paper's)
+  int cycles = 1;          ///< [-]
+};
+
 struct OutputParams {
   double interval = 1e-5;  ///< shear displacement between time-series rows [m]
   /// Shear displacement between the snapshots of the series (snapshots/, snapshots.xdmf) [m];
@@ -94,6 +101,7 @@ struct CaseConfig {
   PlatenControl shear_platen = PlatenControl::servo;
   ShearEnd shear_end = ShearEnd::displacement;
   SteadyStateParams steady{};  ///< of ShearEnd::critical_state
+  CyclicParams cyclic{};       ///< amplitude > 0: a cyclic shear instead of a monotonic one
   ConsolidationParams consolidation{};
   double servo_gain = 0.8;          ///< alpha_s of the platen [-]
   double servo_max_speed = 0.05;    ///< platen speed cap [m/s]

@@ -37,9 +37,24 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
     node->finish();
     node.reset();
   }
-  if (group == "shear" && c.shear_displacement >= c.box.extension_length)
+  if (group == "shear" && c.cyclic.amplitude > 0.0) {
+    // A cyclic shear (docs/cyclic.md): the amplitude, not the displacement, reaches out.
+    if (c.cyclic.amplitude >= c.box.extension_length)
+      root.fail(fmt::format("shear cyclic_amplitude {} m needs box.extension_length > it (is {} m)",
+                            c.cyclic.amplitude, c.box.extension_length));
+    if (c.shear_end == ShearEnd::critical_state)
+      root.child("shear").child("until").fail(
+          "\"critical_state\" ends a monotonic shear; a cyclic shear ends after its cycles");
+    if (c.shear_damping_reference == DampingReference::mean_flow)
+      root.child("shear")
+          .child("damping_reference")
+          .fail(
+              "\"mean_flow\" follows the mean flow of one direction; a cyclic shear reverses it "
+              "(use \"absolute\")");
+  } else if (group == "shear" && c.shear_displacement >= c.box.extension_length) {
     root.fail(fmt::format("shear displacement {} m needs box.extension_length > it (is {} m)",
                           c.shear_displacement, c.box.extension_length));
+  }
 }
 
 }  // namespace

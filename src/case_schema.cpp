@@ -373,6 +373,17 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
              "the window) [-]",
              member<&CaseConfig::steady, &SteadyStateParams::volume_change>()),
       critical));
+  const auto cyclic = [](const CaseConfig& c) { return c.cyclic.amplitude > 0.0; };
+  t.push_back(written_when(
+      quantity("shear/cyclic_amplitude", Q::length, K::non_negative, protocol,
+               "a cyclic shear: the upper box to +amplitude, through the start to -amplitude and "
+               "back, `cycles` times (0: a monotonic shear; docs/cyclic.md) [m]",
+               member<&CaseConfig::cyclic, &CyclicParams::amplitude>()),
+      cyclic));
+  t.push_back(written_when(simple("shear/cycles", KeyKind::integer, K::positive_integer, protocol,
+                                  "the number of cycles of a cyclic shear [-]",
+                                  member<&CaseConfig::cyclic, &CyclicParams::cycles>()),
+                           cyclic));
   t.push_back(simple("preparation/friction", KeyKind::number, K::non_negative, specimen,
                      "ball-ball friction while the specimen is made [-]",
                      member<&CaseConfig::specimen, &S::preparation_friction>()));

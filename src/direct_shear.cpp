@@ -301,7 +301,7 @@ const std::vector<CsvColumn<TimeseriesRow>>& timeseries_columns() {
       csv_column<R>("shear_disp_mm", "{:.6f}", [](const R& r) { return 1e3 * r.u; }),
       csv_column<R>("shear_stress_kPa", "{:.5f}", [](const R& r) { return 1e-3 * r.tau; }),
       csv_column<R>("shear_stress_corrected_kPa", "{:.5f}",
-                    [](const R& r) { return 1e-3 * r.tau * r.L / (r.L - r.u); }),
+                    [](const R& r) { return 1e-3 * r.tau * r.L / (r.L - std::fabs(r.u)); }),
       csv_column<R>("shear_stress_lower_kPa", "{:.5f}",
                     [](const R& r) { return 1e-3 * r.tau_lower; }),
       csv_column<R>("normal_stress_kPa", "{:.5f}",
@@ -531,6 +531,12 @@ constexpr int kVelocityStrips = 80;
 constexpr double kReferenceInterval = 1e-5;
 constexpr std::size_t kReferenceWindow = 20;
 
+/// cycles.csv of a cyclic shear (docs/cyclic.md): a row per cycle.
+constexpr const char* kCyclesHeader =
+    "cycle,shear_stress_max_kPa,shear_stress_min_kPa,shear_stress_end_kPa,vertical_disp_end_mm,"
+    "normal_stress_end_kPa,stored_energy_change_J_per_m,dissipated_J_per_m,work_J_per_m,"
+    "energy_balance_error\n";
+
 class ShearStage final : public Stage {
  public:
   explicit ShearStage(const CaseConfig& c) : c_(c) {
@@ -546,6 +552,11 @@ class ShearStage final : public Stage {
     length_ = box_length(run.sim->walls());
     const double dt = run.sim->time_step(), v = c_.shear_speed;
     total_ = static_cast<std::int64_t>(std::ceil(c_.shear_displacement / (v * dt) - 1e-9));
+    if (c_.cyclic.amplitude > 0.0) {
+      // A cycle is four legs of `quarter_` steps: to +A, back to the start, to -A, back.
+      quarter_ = std::max<std::int64_t>(1, std::llround(c_.cyclic.amplitude / (v * dt)));
+      total_ = 4 * quarter_ * c_.cyclic.cycles;
+    }
     every_ = std::max<std::int64_t>(1, std::llround(c_.output.interval / (v * dt)));
     if (c_.shear_damping_reference == DampingReference::mean_flow)
       ref_every_ = std::max<std::int64_t>(1, std::llround(kReferenceInterval / (v * dt)));
@@ -553,17 +564,19 @@ class ShearStage final : public Stage {
   void enter(CaseRun& run) override {
     run.sim->set_contact_model(c_.engine.contact);  // the case's mu_r on every contact
     run.sim->set_local_damping(shear_local_damping(c_));
-    run.sim->clear_controllers();
-    control_.enter(run.sim->walls());
-    run.sim->add_controller(control_);
     solid_ = solid_area(*run.sim);
+    steer(run);
     apply_reference(run);
   }
   bool advance(CaseRun& run) override {
-    if (rows_ == 0) record(run);  // the consolidated state, before the first shear step
+    if (rows_ == 0) {
+      record(run);  // the consolidated state, before the first shear step
+      if (quarter_ > 0) start_cycle(run);
+    }
     // To the next row at once (run() keeps its threads between steps); with the mean-flow
-    // reference, in pieces that end at its samples.
-    const std::int64_t next = std::min(total_, row_trigger().next_after(step_));
+    // reference, in pieces that end at its samples; a cyclic shear stops at each turn too.
+    std::int64_t next = std::min(total_, row_trigger().next_after(step_));
+    if (quarter_ > 0) next = std::min(next, (step_ / quarter_ + 1) * quarter_);
     if (ref_every_ > 0) {
       const StepTrigger reference{ref_every_};
       while (step_ < next) {
@@ -576,32 +589,44 @@ class ShearStage final : public Stage {
       run.sim->run(next - step_);
       step_ = next;
     }
-    record(run);
+    if (quarter_ == 0 || row_trigger().fires(step_) || step_ >= total_) record(run);
+    if (quarter_ > 0 && step_ % quarter_ == 0) turn(run);
     return done();
   }
   double fraction(const CaseRun&) const override {
     return total_ > 0 ? static_cast<double>(step_) / static_cast<double>(total_) : 1.0;
   }
   std::string detail(const CaseRun&) const override {
+    if (quarter_ > 0)
+      return fmt::format("cycle {}/{}, u = {:+.3f} mm, tau = {:.1f} kPa",
+                         std::min<std::int64_t>(step_ / (4 * quarter_) + 1, c_.cyclic.cycles),
+                         c_.cyclic.cycles, 1e3 * u_, 1e-3 * tau_);
     return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * u_,
                        1e3 * c_.shear_displacement, 1e-3 * tau_);
   }
   void end(CaseRun& run) override {
     const bool critical = c_.shear_end == ShearEnd::critical_state;
+    const bool cyclic = quarter_ > 0;
     run.records["shear"] = {
         {"steps", step_},
         {"criterion",
-         critical ? fmt::format("the steady state over {} m of shear displacement (stress ratio "
-                                "change <= {}, volume change <= {}), at most {} m at {} m/s",
-                                c_.steady.window, c_.steady.ratio_change, c_.steady.volume_change,
-                                c_.shear_displacement, c_.shear_speed)
-                  : fmt::format("shear displacement {} m at {} m/s", c_.shear_displacement,
-                                c_.shear_speed)},
-        {"end_condition", fmt::format("{} u = {:.4f} mm in {} steps at {} m/s",
-                                      !critical ? "sheared to"
-                                      : steady_ ? "the steady state held at"
-                                                : "no steady state by the cap:",
-                                      1e3 * u_, step_, c_.shear_speed)}};
+         cyclic     ? fmt::format("{} cycles of +-{} m at {} m/s", c_.cyclic.cycles,
+                                  c_.cyclic.amplitude, c_.shear_speed)
+         : critical ? fmt::format("the steady state over {} m of shear displacement (stress ratio "
+                                  "change <= {}, volume change <= {}), at most {} m at {} m/s",
+                                  c_.steady.window, c_.steady.ratio_change, c_.steady.volume_change,
+                                  c_.shear_displacement, c_.shear_speed)
+                    : fmt::format("shear displacement {} m at {} m/s", c_.shear_displacement,
+                                  c_.shear_speed)},
+        {"end_condition",
+         cyclic ? fmt::format("{} cycles of +-{:.4f} mm ({} steps a leg) in {} steps at {} m/s",
+                              cycles_.size(), 1e3 * c_.cyclic.amplitude, quarter_, step_,
+                              c_.shear_speed)
+                : fmt::format("{} u = {:.4f} mm in {} steps at {} m/s",
+                              !critical ? "sheared to"
+                              : steady_ ? "the steady state held at"
+                                        : "no steady state by the cap:",
+                              1e3 * u_, step_, c_.shear_speed)}};
     run.records["final"] = write_field_measurements(run, c_, "final");
     if (std::FILE* f = run.stream("velocity_profile.csv", "y_mm,vx_over_shear_speed\n")) {
       const std::vector<double> prof = velocity_profile_ratio();
@@ -657,6 +682,11 @@ class ShearStage final : public Stage {
     f("steady_disp", nullptr, s.steady_u_, false);
     f("steady_ratio_change", nullptr, s.ratio_change_, false);
     f("steady_volume_change", nullptr, s.volume_change_, false);
+    f("steps_per_leg", nullptr, s.quarter_, false);
+    f("cycle_start_energies", nullptr, s.cycle_e0_, false);
+    f("cycle_shear_stress_max", nullptr, s.cycle_tau_max_, false);
+    f("cycle_shear_stress_min", nullptr, s.cycle_tau_min_, false);
+    f("cycles", nullptr, s.cycles_, false);
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
@@ -688,6 +718,8 @@ class ShearStage final : public Stage {
   double window_stress_ratio() const { return window_mean(1); }
   double window_ratio_change() const { return ratio_change_; }
   double window_volume_change() const { return volume_change_; }
+  /// Of a cyclic shear: a row per finished cycle (cycles.csv's values, SI).
+  const std::vector<std::array<double, 10>>& cycles() const { return cycles_; }
   double mean_servo_error() const {
     return rows_ > 1 ? err_sum_ / static_cast<double>(rows_ - 1) : 0.0;
   }
@@ -749,12 +781,18 @@ class ShearStage final : public Stage {
       // dilation puts the top disks in the last strip), summed over the rows.
       const double y_bottom = w[kBottom].a.y;
       const VelocityProfile vp = velocity_profile(sim, y_bottom, y_bottom + y0_, kVelocityStrips);
+      // A cyclic shear's rows count in the direction of the leg that ended at them.
+      const double sign = quarter_ > 0 ? direction(step_ - 1) : 1.0;
       for (int k = 0; k < kVelocityStrips; ++k) {
-        prof_avx_[k] += vp.area_vx[k];
+        prof_avx_[k] += sign * vp.area_vx[k];
         prof_a_[k] += vp.area[k];
       }
     }
     min_dy_ = std::min(min_dy_, dy);
+    if (quarter_ > 0 && !first) {
+      cycle_tau_max_ = std::max(cycle_tau_max_, tau_);
+      cycle_tau_min_ = std::min(cycle_tau_min_, tau_);
+    }
     if (!first && c_.shear_end == ShearEnd::critical_state) judge_steady_state(sn, dy);
     if (u_ >= 0.9 * c_.shear_displacement) {
       res_sum_ += tau_;
@@ -776,6 +814,56 @@ class ShearStage final : public Stage {
                  snapshot_attrs(run));
         write_series(run);
       }
+    }
+  }
+
+  /// A cyclic shear's direction of the step that starts at `step`: +1 on the legs to +A and from
+  /// -A back to the start, -1 on the two legs between.
+  double direction(std::int64_t step) const {
+    if (quarter_ == 0) return 1.0;
+    const std::int64_t phase = step % (4 * quarter_);
+    return phase < quarter_ || phase >= 3 * quarter_ ? 1.0 : -1.0;
+  }
+  /// Sets the walls' control for the step that starts now (on entering, and at each turn of a
+  /// cyclic shear): the upper box at the shear speed in the direction of the leg.
+  void steer(CaseRun& run) {
+    control_.groups[0].velocity = direction(step_) * c_.shear_speed;
+    run.sim->clear_controllers();
+    control_.enter(run.sim->walls());
+    run.sim->add_controller(control_);
+  }
+  /// A cyclic shear at the end of a leg: a finished cycle gets its row (cycles.csv), and the
+  /// upper box turns at +-A.
+  void turn(CaseRun& run) {
+    if (step_ % (4 * quarter_) == 0) {
+      end_cycle(run);
+      if (step_ < total_) start_cycle(run);
+    }
+    if (step_ < total_) steer(run);
+  }
+  void start_cycle(const CaseRun& run) {
+    const EnergyBudget e = run.sim->energy();
+    cycle_e0_ = {e.kinetic + e.strain, e.friction + e.rolling + e.damping(), e.work()};
+    cycle_tau_max_ = cycle_tau_min_ = tau_;
+  }
+  /// The cycle's row: its number, the largest and smallest tau over its rows, tau, dy and
+  /// sigma_n at its end, and the change of stored energy, the dissipation and the work over it,
+  /// and the balance's error (work - stored - dissipated) / dissipated.
+  void end_cycle(CaseRun& run) {
+    const std::vector<Wall>& w = run.sim->walls();
+    const double tau = -upper_box_force_x(w) / length_, sn = w[kTopPlaten].force.y / length_;
+    const EnergyBudget e = run.sim->energy();
+    const double stored = e.kinetic + e.strain - cycle_e0_[0];
+    const double lost = e.friction + e.rolling + e.damping() - cycle_e0_[1];
+    const double work = e.work() - cycle_e0_[2];
+    cycles_.push_back({static_cast<double>(cycles_.size() + 1), std::max(cycle_tau_max_, tau),
+                       std::min(cycle_tau_min_, tau), tau, platen_height(*run.sim) - y0_, sn,
+                       stored, lost, work, lost != 0.0 ? (work - stored - lost) / lost : 0.0});
+    if (std::FILE* f = run.stream("cycles.csv", kCyclesHeader)) {
+      const auto& r = cycles_.back();
+      fmt::print(f, "{:.0f},{:.5f},{:.5f},{:.5f},{:.6f},{:.5f},{:.8e},{:.8e},{:.8e},{:.6e}\n", r[0],
+                 1e-3 * r[1], 1e-3 * r[2], 1e-3 * r[3], 1e3 * r[4], 1e-3 * r[5], r[6], r[7], r[8],
+                 r[9]);
     }
   }
 
@@ -912,6 +1000,12 @@ class ShearStage final : public Stage {
   bool steady_ = false;
   /// -1: none (not NaN: the checkpoint's JSON holds no NaN).
   double steady_u_ = -1.0, ratio_change_ = -1.0, volume_change_ = -1.0;
+  /// Of a cyclic shear: the steps of a leg (0: a monotonic shear), the energies at the start of
+  /// the cycle, the extremes of tau over its rows, and the finished cycles' rows.
+  std::int64_t quarter_ = 0;
+  std::array<double, 3> cycle_e0_{};
+  double cycle_tau_max_ = 0, cycle_tau_min_ = 0;
+  std::vector<std::array<double, 10>> cycles_;
   std::int64_t ref_every_ = 0;  ///< steps between samples of the damping reference (0: none)
   std::vector<std::vector<double>> ref_samples_;  ///< the window: per sample the strips' sums of
                                                   ///< area v_x, area v_y, area omega, area
@@ -982,7 +1076,7 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
   // A drained test should reach its peak before the end. Under constant volume a dilative
   // specimen's tau climbs along its stress path to the end: no peak to reach.
   const double u_peak = num("shear_disp_at_peak_mm");
-  if (c.shear_platen == PlatenControl::servo &&
+  if (c.shear_platen == PlatenControl::servo && c.cyclic.amplitude == 0.0 &&
       u_peak >= kQuality.peak_fraction * 1e3 * c.shear_displacement)
     out.push_back(fmt::format(
         "the peak at u = {:.3f} mm lies in the last {:.0f} % of the shear ({:g} mm): the test may "
@@ -996,6 +1090,10 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
         1e3 * c.shear_displacement, 1e3 * c.steady.window, num("critical_state_ratio_change"),
         c.steady.ratio_change, num("critical_state_volume_change"), c.steady.volume_change));
   const double energy = num("shear_energy_balance_error");
+  const double cycle_energy = num("cycle_energy_balance_error_max");
+  if (cycle_energy > kQuality.energy_balance)
+    out.push_back(fmt::format("energy balance over a cycle off by up to {:.2g} (bound {:g})",
+                              cycle_energy, kQuality.energy_balance));
   if (std::fabs(energy) > kQuality.energy_balance)
     out.push_back(fmt::format("energy balance over the shear off by {:.2g} (bound {:g})", energy,
                               kQuality.energy_balance));
@@ -1144,6 +1242,66 @@ double final_vertical_disp(const Simulation& sim, const ShearStage& shear) {
   return platen_height(sim) - shear.y0();
 }
 
+/// summary.json's keys of the other test types than the paper's drained, monotonic shear:
+/// constant volume (docs/constant-volume.md), cyclic (docs/cyclic.md), to the critical state
+/// (docs/critical-state.md).
+void add_test_type_results(nlohmann::json& summary, const CaseConfig& c, const ShearStage& shear) {
+  if (c.shear_platen == PlatenControl::fixed) {
+    // Constant volume: the normal stress is the response; its change is the equivalent pore
+    // pressure's opposite (docs/case-format.md, summary.json).
+    const double first = shear.normal_stress_first(), last = shear.normal_stress_last();
+    summary["normal_stress_initial_kPa"] = 1e-3 * first;
+    summary["normal_stress_final_kPa"] = 1e-3 * last;
+    summary["normal_stress_at_peak_kPa"] = 1e-3 * shear.normal_stress_at_peak();
+    summary["normal_stress_change_kPa"] = 1e-3 * (last - first);
+    summary["stress_ratio_peak"] = shear.stress_ratio_peak();
+  }
+  if (c.cyclic.amplitude > 0.0) {
+    summary["protocol"]["cyclic_amplitude_mm"] = 1e3 * c.cyclic.amplitude;
+    summary["protocol"]["cycles"] = c.cyclic.cycles;
+  }
+  if (c.shear_end == ShearEnd::critical_state) summary["protocol"]["until"] = "critical_state";
+  if (c.cyclic.amplitude > 0.0) {
+    // docs/cyclic.md: a row per cycle (cycles.csv's values, in its units); no residual (the
+    // shear never runs on at large displacement).
+    summary["residual_shear_stress_kPa"] = nullptr;
+    nlohmann::json cycles = nlohmann::json::array();
+    double worst = 0.0;
+    for (const auto& r : shear.cycles()) {
+      cycles.push_back({{"cycle", static_cast<int>(r[0])},
+                        {"shear_stress_max_kPa", 1e-3 * r[1]},
+                        {"shear_stress_min_kPa", 1e-3 * r[2]},
+                        {"shear_stress_end_kPa", 1e-3 * r[3]},
+                        {"vertical_disp_end_mm", 1e3 * r[4]},
+                        {"normal_stress_end_kPa", 1e-3 * r[5]},
+                        {"stored_energy_change_J_per_m", r[6]},
+                        {"dissipated_J_per_m", r[7]},
+                        {"work_J_per_m", r[8]},
+                        {"energy_balance_error", r[9]}});
+      worst = std::max(worst, std::fabs(r[9]));
+    }
+    summary["cycles"] = cycles;
+    summary["cycle_energy_balance_error_max"] = worst;
+    if (!shear.cycles().empty()) {
+      summary["cycle_dissipated_first_J_per_m"] = shear.cycles().front()[7];
+      summary["cycle_dissipated_last_J_per_m"] = shear.cycles().back()[7];
+      summary["cycle_shear_stress_max_first_kPa"] = 1e-3 * shear.cycles().front()[1];
+      summary["cycle_shear_stress_max_last_kPa"] = 1e-3 * shear.cycles().back()[1];
+    }
+  }
+  if (c.shear_end == ShearEnd::critical_state) {
+    // docs/critical-state.md: the residual columns then mean the critical state.
+    const auto number = [](double x) {
+      return std::isfinite(x) && x >= 0.0 ? nlohmann::json(x) : nlohmann::json(nullptr);
+    };
+    summary["critical_state_reached"] = shear.steady();
+    summary["critical_state_disp_mm"] = number(1e3 * shear.steady_disp());
+    summary["critical_state_stress_ratio"] = number(shear.window_stress_ratio());
+    summary["critical_state_ratio_change"] = number(shear.window_ratio_change());
+    summary["critical_state_volume_change"] = number(shear.window_volume_change());
+  }
+}
+
 /// summary.json of a finished case, before its quality verdict: the results, from the final
 /// state, the shear stage and the stages' records.
 nlohmann::json case_summary(const CaseConfig& c, const Simulation& sim, const ShearStage& shear,
@@ -1223,27 +1381,7 @@ nlohmann::json case_summary(const CaseConfig& c, const Simulation& sim, const Sh
                               {"shear", rec["shear"]},
                               {"final", final_fields}}},
                             {"consolidated", rec["consolidated"]}};
-  if (c.shear_platen == PlatenControl::fixed) {
-    // Constant volume: the normal stress is the response; its change is the equivalent pore
-    // pressure's opposite (docs/case-format.md, summary.json).
-    const double first = shear.normal_stress_first(), last = shear.normal_stress_last();
-    summary["normal_stress_initial_kPa"] = 1e-3 * first;
-    summary["normal_stress_final_kPa"] = 1e-3 * last;
-    summary["normal_stress_at_peak_kPa"] = 1e-3 * shear.normal_stress_at_peak();
-    summary["normal_stress_change_kPa"] = 1e-3 * (last - first);
-    summary["stress_ratio_peak"] = shear.stress_ratio_peak();
-  }
-  if (c.shear_end == ShearEnd::critical_state) {
-    // docs/critical-state.md: the residual columns then mean the critical state.
-    const auto number = [](double x) {
-      return std::isfinite(x) && x >= 0.0 ? nlohmann::json(x) : nlohmann::json(nullptr);
-    };
-    summary["critical_state_reached"] = shear.steady();
-    summary["critical_state_disp_mm"] = number(1e3 * shear.steady_disp());
-    summary["critical_state_stress_ratio"] = number(shear.window_stress_ratio());
-    summary["critical_state_ratio_change"] = number(shear.window_ratio_change());
-    summary["critical_state_volume_change"] = number(shear.window_volume_change());
-  }
+  add_test_type_results(summary, c, shear);
   return summary;
 }
 

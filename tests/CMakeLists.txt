@@ -6,6 +6,7 @@ include(GoogleTest)
 set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_direct_shear=regression
     test_constant_volume=regression
     test_critical_state=regression
+    test_cyclic=regression
     test_stages=regression)
 file(GLOB GRANSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${GRANSHEAR_TEST_SOURCES})

@@ -378,6 +378,8 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"servo.lateral_gain", ""},
       {"servo.lateral_max_speed", "m_per_s"},
       {"servo.max_speed", "m_per_s"},
+      {"shear.cycles", ""},  // added with the keys (cyclic shear)
+      {"shear.cyclic_amplitude", "m"},
       {"shear.damping_reference", ""},
       {"shear.displacement", "m"},
       {"shear.local_damping", ""},

@@ -13,6 +13,7 @@
 
 #include "case_config.hpp"
 #include "direct_shear.hpp"
+#include "test_case_run.hpp"
 #include "test_support.hpp"
 
 namespace gs {
@@ -47,28 +48,11 @@ struct Rows {
 };
 
 fs::path fresh(const std::string& tag) {
-  const fs::path dir = fs::temp_directory_path() / ("gs_test_cs_" + tag);
-  fs::remove_all(dir);
-  return dir;
+  return test::fresh_dir("gs_test_cs_" + tag);
 }
 
 nlohmann::json run(const CaseConfig& c, const fs::path& dir, int stop_advances = -1) {
-  CaseRunOptions o;
-  o.out_dir = dir.string();
-  o.progress = false;
-  if (stop_advances >= 0) {
-    o.stop_stage = 2;
-    o.stop_advances = stop_advances;
-  }
-  omp_set_num_threads(1);
-  return run_direct_shear(c, o);
-}
-
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return test::run_case(c, dir, stop_advances);
 }
 
 Rows read_rows(const fs::path& dir) {
@@ -204,7 +188,8 @@ TEST(CriticalState, StoppedMidWindowResumesToTheSameBits) {
     const nlohmann::json s1 = run(c, d);
     ASSERT_FALSE(s1.is_null());
     for (const char* f : {"summary.json", "timeseries.csv"})
-      EXPECT_EQ(read_all(d / f), read_all(straight / f)) << f << " after " << advances;
+      EXPECT_EQ(test::file_bytes(d / f), test::file_bytes(straight / f))
+          << f << " after " << advances;
     fs::remove_all(d);
   }
   fs::remove_all(straight);

@@ -1,0 +1,49 @@
+#pragma once
+// Running a whole case in a test: a fresh folder under the temporary directory, the case run in
+// it on one thread (optionally stopped, after a checkpoint, in its shear stage), and a file's
+// bytes for bitwise comparisons of outputs.
+#include <omp.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "case_config.hpp"
+#include "direct_shear.hpp"
+
+namespace gs::test {
+
+/// An empty folder `name` under the temporary directory (what an earlier run left is removed).
+inline std::filesystem::path fresh_dir(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / name;
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+/// Runs (or resumes) the case in `dir` on one thread; with `stop_advances` >= 0, stops after that
+/// many advances of the shear stage (the summary is then null).
+inline nlohmann::json run_case(const CaseConfig& c, const std::filesystem::path& dir,
+                               int stop_advances = -1) {
+  CaseRunOptions o;
+  o.out_dir = dir.string();
+  o.progress = false;
+  if (stop_advances >= 0) {
+    o.stop_stage = 2;
+    o.stop_advances = stop_advances;
+  }
+  omp_set_num_threads(1);
+  return run_direct_shear(c, o);
+}
+
+/// The bytes of a file ("" if it cannot be read).
+inline std::string file_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace gs::test

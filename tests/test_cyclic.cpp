@@ -1,0 +1,166 @@
+// Cyclic direct shear (shear.cyclic_amplitude, docs/cyclic.md): the upper box goes to +A, back
+// through the start to -A and back, each cycle; the energy balance closes over every cycle and
+// the cycles' work adds up to the shear's; a small-amplitude cycle returns near its start; a run
+// stopped mid-cycle resumes to the same bits; impossible combinations are refused.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "case_config.hpp"
+#include "direct_shear.hpp"
+#include "json_input.hpp"
+#include "test_case_run.hpp"
+#include "test_support.hpp"
+
+namespace gs {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// studies/cases/small-coarse.json's specimen (mu_r 0.2) sheared in `cycles` cycles of
+/// +-amplitude at 0.03 m/s (the paper's damping: the mean-flow reference follows one direction).
+nlohmann::json cyclic_json(double amplitude, int cycles) {
+  return test::small_case_json(
+      1, {{"box", {{"extension_length", 0.001}}},
+          {"contact", {{"ball_ball", {{"rolling_friction", 0.2}}}}},
+          {"shear", {{"speed", 0.03}, {"cyclic_amplitude", amplitude}, {"cycles", cycles}}},
+          {"preparation", {{"steps_per_increment", 2000}, {"max_equilibrium_steps", 20000}}},
+          {"consolidation", {{"min_steps", 5000}, {"max_steps", 200000}}},
+          {"output", {{"interval", 1e-5}, {"circle_rows", 2}, {"circle_cols", 4}}}});
+}
+
+fs::path fresh(const std::string& tag) {
+  return test::fresh_dir("gs_test_cyclic_" + tag);
+}
+
+nlohmann::json run(const CaseConfig& c, const fs::path& dir, int stop_advances = -1) {
+  return test::run_case(c, dir, stop_advances);
+}
+
+/// A CSV's columns by name.
+std::map<std::string, std::vector<double>> read_columns(const fs::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream hs(line);
+  for (std::string cell; std::getline(hs, cell, ',');) names.push_back(cell);
+  std::map<std::string, std::vector<double>> cols;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::size_t k = 0;
+    for (std::string cell; std::getline(ss, cell, ','); ++k)
+      cols[names.at(k)].push_back(std::stod(cell));
+  }
+  return cols;
+}
+
+TEST(Cyclic, TheBoxGoesToPlusAndMinusTheAmplitudeAndEveryCycleBalancesItsEnergy) {
+  const CaseConfig c = parse_case(cyclic_json(0.0002, 3), "cyclic.json");
+  const fs::path dir = fresh("three");
+  const nlohmann::json s = run(c, dir);
+  auto ts = read_columns(dir / "timeseries.csv");
+  const std::vector<double>& u = ts["shear_disp_mm"];
+  ASSERT_GT(u.size(), 100u);
+  // Within +-A (rows fall on the turns only where a row's spacing divides a leg: within a row),
+  // and reaching both ends; the last row is back at the start.
+  const double a = 0.2, row = 0.01;
+  const auto [lo, hi] = std::minmax_element(u.begin(), u.end());
+  EXPECT_LE(*hi, a + 1e-6);
+  EXPECT_GE(*lo, -a - 1e-6);
+  EXPECT_GT(*hi, a - row);
+  EXPECT_LT(*lo, -a + row);
+  EXPECT_NEAR(u.back(), 0.0, 1e-9);
+  // cycles.csv: three rows, each balancing its energy to the bound of the shear's balance
+  // (docs/case-format.md, Quality: 1 %), and the cycles' work adds up to the shear's.
+  auto cy = read_columns(dir / "cycles.csv");
+  ASSERT_EQ(cy["cycle"].size(), 3u);
+  double work = 0.0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(cy["cycle"][k], static_cast<double>(k + 1));
+    const double w = cy["work_J_per_m"][k], d = cy["dissipated_J_per_m"][k],
+                 e = cy["stored_energy_change_J_per_m"][k];
+    EXPECT_GT(d, 0.0);
+    EXPECT_NEAR((w - e - d) / d, cy["energy_balance_error"][k], 1e-6);
+    EXPECT_LT(std::fabs(cy["energy_balance_error"][k]), 0.01) << "cycle " << k + 1;
+    EXPECT_GT(cy["shear_stress_max_kPa"][k], 0.0);
+    EXPECT_LT(cy["shear_stress_min_kPa"][k], 0.0);  // the box pushed back the other way
+    work += w;
+  }
+  ASSERT_TRUE(s["cycles"].is_array());
+  EXPECT_EQ(s["cycles"].size(), 3u);
+  EXPECT_TRUE(s["residual_shear_stress_kPa"].is_null());
+  EXPECT_LT(s["cycle_energy_balance_error_max"].get<double>(), 0.01);
+  // The cycles run from the first row to the last: their work adds up to the change of the
+  // time series' cumulative work between them (to its 7 significant digits).
+  const std::vector<double>& w = ts["work_J_per_m"];
+  EXPECT_NEAR(work, w.back() - w.front(), 1e-6 * std::fabs(w.back()) + 1e-12);
+  fs::remove_all(dir);
+}
+
+TEST(Cyclic, ASmallCycleReturnsNearItsStart) {
+  // 0.005 mm, a fortieth of the other test's amplitude: far less dissipation a cycle than the
+  // large cycle's (per unit amplitude), and the platen back within a tenth of the large cycle's
+  // excursion.
+  const fs::path small_dir = fresh("small"), large_dir = fresh("large");
+  run(parse_case(cyclic_json(0.000005, 1), "small.json"), small_dir);
+  run(parse_case(cyclic_json(0.0002, 1), "large.json"), large_dir);
+  auto small = read_columns(small_dir / "cycles.csv");
+  auto large = read_columns(large_dir / "cycles.csv");
+  auto large_ts = read_columns(large_dir / "timeseries.csv");
+  ASSERT_EQ(small["cycle"].size(), 1u);
+  ASSERT_EQ(large["cycle"].size(), 1u);
+  double excursion = 0.0;
+  for (double dy : large_ts["vertical_disp_mm"]) excursion = std::max(excursion, std::fabs(dy));
+  ASSERT_GT(excursion, 0.0);
+  EXPECT_LT(std::fabs(small["vertical_disp_end_mm"][0]), 0.1 * excursion);
+  EXPECT_LT(small["dissipated_J_per_m"][0] / 0.000005,
+            0.5 * large["dissipated_J_per_m"][0] / 0.0002);
+  fs::remove_all(small_dir);
+  fs::remove_all(large_dir);
+}
+
+TEST(Cyclic, StoppedMidCycleResumesToTheSameBits) {
+  const CaseConfig c = parse_case(cyclic_json(0.0002, 2), "cyclic.json");
+  const fs::path straight = fresh("straight");
+  ASSERT_FALSE(run(c, straight).is_null());
+  // An advance ends at a row or a turn: 15 is on the first leg back, 50 in the second cycle.
+  for (const int advances : {15, 50}) {
+    const fs::path d = fresh("resumed_" + std::to_string(advances));
+    EXPECT_TRUE(run(c, d, advances).is_null());
+    ASSERT_TRUE(fs::exists(d / "checkpoint.h5"));
+    ASSERT_FALSE(run(c, d).is_null());
+    for (const char* f : {"summary.json", "timeseries.csv", "cycles.csv"})
+      EXPECT_EQ(test::file_bytes(d / f), test::file_bytes(straight / f))
+          << f << " after " << advances;
+    fs::remove_all(d);
+  }
+  fs::remove_all(straight);
+}
+
+TEST(Cyclic, ImpossibleCombinationsAreRefusedWithTheirPath) {
+  const auto error = [](nlohmann::json j) {
+    return test::input_error_of([&] { parse_case(j, "bad.json"); });
+  };
+  nlohmann::json j = cyclic_json(0.001, 2);  // the extension is 1 mm
+  EXPECT_NE(error(j).find("cyclic_amplitude 0.001 m needs box.extension_length > it"),
+            std::string::npos)
+      << error(j);
+  j = cyclic_json(0.0002, 2);
+  j["shear"]["until"] = "critical_state";
+  EXPECT_NE(error(j).find("bad.json: /shear/until"), std::string::npos) << error(j);
+  j = cyclic_json(0.0002, 2);
+  j["shear"]["damping_reference"] = "mean_flow";
+  EXPECT_NE(error(j).find("bad.json: /shear/damping_reference"), std::string::npos) << error(j);
+  j = cyclic_json(0.0002, 0);
+  EXPECT_NE(error(j).find("/shear/cycles"), std::string::npos) << error(j);
+  j = cyclic_json(-0.0002, 1);
+  EXPECT_NE(error(j).find("/shear/cyclic_amplitude"), std::string::npos) << error(j);
+}
+
+}  // namespace
+}  // namespace gs
