@@ -22,6 +22,9 @@ confined state (marked) to the end.
 A cyclic shear (shear.cyclic_amplitude, docs/cyclic.md) draws its hysteresis loops in the same
 panels (tau and dy against u, which goes back and forth between +-A).
 
+A multi-stage test (shear.reload_stresses, docs/multi-stage.md) has each stage's peak marked
+with its normal stress, and the line through them (phi, c) in the legend.
+
 A shear to the critical state (shear.until "critical_state", docs/critical-state.md) has its last
 window shaded on the shear stress and vertical displacement panels: green with the window's mean
 tau / sigma_n and phi_cs where the steady state held, orange where the cap ended the shear.
@@ -102,6 +105,26 @@ def stress_path(ax, ts):
     ax.set_xlim(left=0)
 
 
+def stage_peaks(ax, summary):
+    """A multi-stage test (shear.reload_stresses, docs/multi-stage.md): each stage's peak marked
+    and labelled with its normal stress, and the line through them in the legend."""
+    stages = (summary or {}).get("multi_stage")
+    if not stages:
+        return
+    u = [s["shear_disp_at_peak_mm"] for s in stages]
+    tau = [s["peak_shear_stress_kPa"] for s in stages]
+    phi, c = summary.get("multi_stage_phi_deg"), summary.get("multi_stage_c_kPa")
+    label = "stage peaks"
+    if phi is not None and c is not None:
+        label += f" (\u03c6 {phi:.1f}\u00b0, c {c:.1f} kPa)"
+    ax.plot(u, tau, "s", color="C2", ms=5, label=label)
+    for s in stages:
+        ax.annotate(f"{s['normal_stress_kPa']:g} kPa", (s["shear_disp_at_peak_mm"],
+                                                         s["peak_shear_stress_kPa"]),
+                    textcoords="offset points", xytext=(0, 6), ha="center", fontsize=7)
+    ax.legend(fontsize=8)
+
+
 def critical_state_window(ax_tau, ax_dy, summary, config, u):
     """A shear to the critical state (shear.until, docs/critical-state.md): the last window
     shaded on the tau and dy panels, labelled with its mean stress ratio and phi_cs, or with
@@ -163,6 +186,7 @@ def draw(case_dir):
         stress_path(axes[0][1], ts)
     critical_state_window(axes[0][0], axes[0][1] if not constant_volume else None, summary,
                           config, u)
+    stage_peaks(axes[0][0], summary)
     ax = axes[1][1]
     ax.set_aspect("equal")
     snap = read_final(case_dir / "final.h5")

@@ -106,9 +106,13 @@ void check_case_bounds(const CaseConfig& c, const std::string& file, const std::
   const double dt = estimated_case_time_step(c);
   const double v = c.shear_speed;
   const bool cyclic = c.cyclic.amplitude > 0.0;
+  const double stages = static_cast<double>(c.reload_stresses.size() + 1);  // multi-stage
   const double shear_steps =
       cyclic ? 4.0 * c.cyclic.cycles * std::max(1.0, std::round(c.cyclic.amplitude / (v * dt)))
-             : std::ceil(c.shear_displacement / (v * dt));
+             : stages * std::ceil(c.shear_displacement / (v * dt));
+  if (stages > 1.0)
+    check_steps((stages - 1.0) * static_cast<double>(c.consolidation.max_steps),
+                at + "/shear/reload_stresses: the reloads, each up to consolidation.max_steps");
   check_steps(shear_steps,
               cyclic ? fmt::format("{}/shear: {} cycles of {:.3g} m at {:.3g} m/s with a time "
                                    "step of about {:.3g} s",

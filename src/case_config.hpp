@@ -102,6 +102,11 @@ struct CaseConfig {
   ShearEnd shear_end = ShearEnd::displacement;
   SteadyStateParams steady{};  ///< of ShearEnd::critical_state
   CyclicParams cyclic{};       ///< amplitude > 0: a cyclic shear instead of a monotonic one
+  /// Multi-stage loading (docs/multi-stage.md): after shearing by shear_displacement at
+  /// normal_stress, the box stops, the platen servo takes the next of these normal stresses
+  /// (held as the consolidation holds its stress), and the box shears on by shear_displacement,
+  /// once per value [Pa]. Empty: one stage (the paper's test).
+  std::vector<double> reload_stresses;
   ConsolidationParams consolidation{};
   double servo_gain = 0.8;          ///< alpha_s of the platen [-]
   double servo_max_speed = 0.05;    ///< platen speed cap [m/s]

@@ -37,6 +37,10 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
     node->finish();
     node.reset();
   }
+  if (group == "shear" && c.cyclic.amplitude > 0.0 && !c.reload_stresses.empty())
+    root.child("shear")
+        .child("reload_stresses")
+        .fail("multi-stage loading is a monotonic shear: not with shear.cyclic_amplitude");
   if (group == "shear" && c.cyclic.amplitude > 0.0) {
     // A cyclic shear (docs/cyclic.md): the amplitude, not the displacement, reaches out.
     if (c.cyclic.amplitude >= c.box.extension_length)
@@ -51,6 +55,22 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
           .fail(
               "\"mean_flow\" follows the mean flow of one direction; a cyclic shear reverses it "
               "(use \"absolute\")");
+  } else if (group == "shear" && !c.reload_stresses.empty()) {
+    // Multi-stage loading (docs/multi-stage.md): the stages' displacements add up.
+    const double total = c.shear_displacement * static_cast<double>(c.reload_stresses.size() + 1);
+    if (total >= c.box.extension_length)
+      root.fail(fmt::format(
+          "multi-stage loading: {} stages of {} m shear the box by {} m, which "
+          "needs box.extension_length > it (is {} m)",
+          c.reload_stresses.size() + 1, c.shear_displacement, total, c.box.extension_length));
+    const char* other = c.shear_platen == PlatenControl::fixed    ? "platen"
+                        : c.shear_end == ShearEnd::critical_state ? "until"
+                                                                  : nullptr;
+    if (other != nullptr)
+      root.child("shear").child(other).fail(
+          "multi-stage loading (shear.reload_stresses) reloads the platen's servo between its "
+          "stages and shears each by shear.displacement: not with a fixed platen nor to the "
+          "critical state");
   } else if (group == "shear" && c.shear_displacement >= c.box.extension_length) {
     root.fail(fmt::format("shear displacement {} m needs box.extension_length > it (is {} m)",
                           c.shear_displacement, c.box.extension_length));

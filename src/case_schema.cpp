@@ -1,5 +1,6 @@
 #include "case_schema.hpp"
 
+#include <cmath>
 #include <filesystem>
 #include <type_traits>
 #include <utility>
@@ -168,6 +169,22 @@ void read_gradation(JsonNode& s, CaseConfig& c) {
     c.specimen.gradation = Gradation::from_json(g);
   }
   if (c.specimen.gradation.diameter_mm.empty()) s.fail("give gradation_mm or library + name");
+}
+
+/// shear.reload_stresses: the normal stresses of the later stages of a multi-stage test, each a
+/// number > 0 [Pa] (docs/multi-stage.md).
+void read_reload_stresses(JsonNode& shear, CaseConfig& c) {
+  if (!shear.has("reload_stresses")) return;
+  JsonNode list = shear.child("reload_stresses");
+  if (!list.is_array() || list.size() == 0)
+    list.fail("expected a non-empty array of normal stresses [Pa]");
+  c.reload_stresses.clear();
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const JsonNode v = list.at(k);
+    const double s = v.as_number();
+    if (!(s > 0.0) || !std::isfinite(s)) v.fail(fmt::format("must be > 0 (got {})", s));
+    c.reload_stresses.push_back(s);
+  }
 }
 
 void read_contact(JsonNode& root, CaseConfig& c) {
@@ -384,6 +401,13 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
                                   "the number of cycles of a cyclic shear [-]",
                                   member<&CaseConfig::cyclic, &CyclicParams::cycles>()),
                            cyclic));
+  CaseKey reload = special(
+      "shear/reload_stresses", protocol, "Pa",
+      "multi-stage loading: the normal stresses of the stages after the first, each sheared by "
+      "shear/displacement after the platen holds it (docs/multi-stage.md) [Pa]",
+      [](const CaseConfig& c) { return nlohmann::json(c.reload_stresses); }, read_reload_stresses);
+  t.push_back(written_when(
+      std::move(reload), [](const CaseConfig& c) { return !c.reload_stresses.empty(); }, "none"));
   t.push_back(simple("preparation/friction", KeyKind::number, K::non_negative, specimen,
                      "ball-ball friction while the specimen is made [-]",
                      member<&CaseConfig::specimen, &S::preparation_friction>()));

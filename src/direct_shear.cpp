@@ -552,6 +552,11 @@ class ShearStage final : public Stage {
     length_ = box_length(run.sim->walls());
     const double dt = run.sim->time_step(), v = c_.shear_speed;
     total_ = static_cast<std::int64_t>(std::ceil(c_.shear_displacement / (v * dt) - 1e-9));
+    if (!c_.reload_stresses.empty()) {
+      // Multi-stage: a segment of shear_displacement at each normal stress.
+      segment_ = total_;
+      total_ *= static_cast<std::int64_t>(c_.reload_stresses.size() + 1);
+    }
     if (c_.cyclic.amplitude > 0.0) {
       // A cycle is four legs of `quarter_` steps: to +A, back to the start, to -A, back.
       quarter_ = std::max<std::int64_t>(1, std::llround(c_.cyclic.amplitude / (v * dt)));
@@ -572,11 +577,14 @@ class ShearStage final : public Stage {
     if (rows_ == 0) {
       record(run);  // the consolidated state, before the first shear step
       if (quarter_ > 0) start_cycle(run);
+      if (segment_ > 0) start_segment(run);
     }
+    if (holding_) return hold(run), false;
     // To the next row at once (run() keeps its threads between steps); with the mean-flow
     // reference, in pieces that end at its samples; a cyclic shear stops at each turn too.
     std::int64_t next = std::min(total_, row_trigger().next_after(step_));
     if (quarter_ > 0) next = std::min(next, (step_ / quarter_ + 1) * quarter_);
+    if (segment_ > 0) next = std::min(next, (step_ / segment_ + 1) * segment_);
     if (ref_every_ > 0) {
       const StepTrigger reference{ref_every_};
       while (step_ < next) {
@@ -591,12 +599,17 @@ class ShearStage final : public Stage {
     }
     if (quarter_ == 0 || row_trigger().fires(step_) || step_ >= total_) record(run);
     if (quarter_ > 0 && step_ % quarter_ == 0) turn(run);
+    if (segment_ > 0 && step_ % segment_ == 0) end_segment(run);
     return done();
   }
   double fraction(const CaseRun&) const override {
     return total_ > 0 ? static_cast<double>(step_) / static_cast<double>(total_) : 1.0;
   }
   std::string detail(const CaseRun&) const override {
+    if (segment_ > 0)
+      return fmt::format("stage {}/{} at {:.0f} kPa{}, u = {:.3f} mm, tau = {:.1f} kPa", stage_ + 1,
+                         c_.reload_stresses.size() + 1, 1e-3 * target(),
+                         holding_ ? " (reloading)" : "", 1e3 * u_, 1e-3 * tau_);
     if (quarter_ > 0)
       return fmt::format("cycle {}/{}, u = {:+.3f} mm, tau = {:.1f} kPa",
                          std::min<std::int64_t>(step_ / (4 * quarter_) + 1, c_.cyclic.cycles),
@@ -610,8 +623,11 @@ class ShearStage final : public Stage {
     run.records["shear"] = {
         {"steps", step_},
         {"criterion",
-         cyclic     ? fmt::format("{} cycles of +-{} m at {} m/s", c_.cyclic.cycles,
-                                  c_.cyclic.amplitude, c_.shear_speed)
+         segment_ > 0 ? fmt::format("{} stages of {} m at {} m/s, reloaded between them to {} Pa",
+                                    c_.reload_stresses.size() + 1, c_.shear_displacement,
+                                    c_.shear_speed, fmt::join(c_.reload_stresses, ", "))
+         : cyclic     ? fmt::format("{} cycles of +-{} m at {} m/s", c_.cyclic.cycles,
+                                    c_.cyclic.amplitude, c_.shear_speed)
          : critical ? fmt::format("the steady state over {} m of shear displacement (stress ratio "
                                   "change <= {}, volume change <= {}), at most {} m at {} m/s",
                                   c_.steady.window, c_.steady.ratio_change, c_.steady.volume_change,
@@ -687,6 +703,13 @@ class ShearStage final : public Stage {
     f("cycle_shear_stress_max", nullptr, s.cycle_tau_max_, false);
     f("cycle_shear_stress_min", nullptr, s.cycle_tau_min_, false);
     f("cycles", nullptr, s.cycles_, false);
+    f("steps_per_stage", nullptr, s.segment_, false);
+    f("stage", nullptr, s.stage_, false);
+    f("reloading", nullptr, s.holding_, false);
+    f("reload_steps", nullptr, s.hold_steps_, false);
+    f("reload_checks_passed", nullptr, s.hold_passed_, false);
+    f("stage_start", nullptr, s.segment_start_, false);
+    f("stage_rows", nullptr, s.segments_, false);
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
@@ -720,6 +743,10 @@ class ShearStage final : public Stage {
   double window_volume_change() const { return volume_change_; }
   /// Of a cyclic shear: a row per finished cycle (cycles.csv's values, SI).
   const std::vector<std::array<double, 10>>& cycles() const { return cycles_; }
+  /// Of a multi-stage test: a row per stage (its normal stress target, the peak tau and its u,
+  /// tau at its end, the platen's rise over it, the reload's steps before it and whether the
+  /// reload converged (1) or ran to consolidation.max_steps (0); SI).
+  const std::vector<std::array<double, 7>>& stages() const { return segments_; }
   double mean_servo_error() const {
     return rows_ > 1 ? err_sum_ / static_cast<double>(rows_ - 1) : 0.0;
   }
@@ -760,7 +787,7 @@ class ShearStage final : public Stage {
     const double dy = platen_height(sim) - y0_;
     const Coordination z = coordination(sim);
     const EnergyBudget e = sim.energy();
-    const double serr = sn / c_.normal_stress - 1.0;
+    const double serr = sn / target() - 1.0;
     if (std::FILE* f = run.stream("timeseries.csv", csv_header(timeseries_columns())))
       write_csv_row(f, timeseries_columns(),
                     TimeseriesRow{u_, tau_, tau_lower, sn, lateral_stress(w), dy, L, z.z, z.z_mech,
@@ -792,6 +819,10 @@ class ShearStage final : public Stage {
     if (quarter_ > 0 && !first) {
       cycle_tau_max_ = std::max(cycle_tau_max_, tau_);
       cycle_tau_min_ = std::min(cycle_tau_min_, tau_);
+    }
+    if (segment_ > 0 && !first && !holding_ && tau_ > segment_start_[1]) {
+      segment_start_[1] = tau_;  // the stage's peak so far, and its u
+      segment_start_[2] = u_;
     }
     if (!first && c_.shear_end == ShearEnd::critical_state) judge_steady_state(sn, dy);
     if (u_ >= 0.9 * c_.shear_displacement) {
@@ -827,7 +858,8 @@ class ShearStage final : public Stage {
   /// Sets the walls' control for the step that starts now (on entering, and at each turn of a
   /// cyclic shear): the upper box at the shear speed in the direction of the leg.
   void steer(CaseRun& run) {
-    control_.groups[0].velocity = direction(step_) * c_.shear_speed;
+    control_.groups[0].velocity = holding_ ? 0.0 : direction(step_) * c_.shear_speed;
+    if (c_.shear_platen == PlatenControl::servo) control_.groups[1].target_stress = target();
     run.sim->clear_controllers();
     control_.enter(run.sim->walls());
     run.sim->add_controller(control_);
@@ -865,6 +897,52 @@ class ShearStage final : public Stage {
                  1e-3 * r[1], 1e-3 * r[2], 1e-3 * r[3], 1e3 * r[4], 1e-3 * r[5], r[6], r[7], r[8],
                  r[9]);
     }
+  }
+
+  /// The normal stress the platen's servo holds now [Pa]: normal_stress, then each of a
+  /// multi-stage test's reload_stresses in turn.
+  double target() const {
+    return stage_ == 0 ? c_.normal_stress
+                       : c_.reload_stresses.at(static_cast<std::size_t>(stage_ - 1));
+  }
+  /// A multi-stage test at the start of a stage's shear: its platen height, peak and u so far.
+  void start_segment(const CaseRun& run) {
+    segment_start_ = {platen_height(*run.sim) - y0_, -1e300, u_, 0.0, 1.0};
+  }
+  /// A multi-stage test at the end of a stage's shear: its row, and (before the last) the reload
+  /// to the next normal stress with the box at rest.
+  void end_segment(CaseRun& run) {
+    const double dy = platen_height(*run.sim) - y0_;
+    segments_.push_back({target(), segment_start_[1], segment_start_[2], tau_,
+                         dy - segment_start_[0], segment_start_[3], segment_start_[4]});
+    if (step_ >= total_) return;
+    ++stage_;
+    holding_ = true;
+    hold_steps_ = 0;
+    hold_passed_ = 0;
+    steer(run);
+  }
+  /// One check of a reload (the consolidation's criterion, consolidation.*): the platen's stress
+  /// within stress_tolerance of the new target and the unbalanced-force ratio below
+  /// equilibrium_ratio for consecutive_checks checks, at least min_steps; at most max_steps (the
+  /// stage row records whether it converged). Then a row of the reloaded state, and the shear
+  /// goes on.
+  void hold(CaseRun& run) {
+    const ConsolidationParams& k = c_.consolidation;
+    run.sim->run(k.check_interval);
+    hold_steps_ += k.check_interval;
+    const double err = run.sim->walls()[kTopPlaten].force.y / length_ / target() - 1.0;
+    const bool ok = std::fabs(err) < k.stress_tolerance &&
+                    run.sim->unbalanced_force_ratio() < k.equilibrium_ratio;
+    hold_passed_ = ok ? hold_passed_ + 1 : 0;
+    const bool converged = hold_steps_ >= k.min_steps && hold_passed_ >= k.consecutive_checks;
+    if (!converged && hold_steps_ < k.max_steps) return;
+    holding_ = false;
+    record(run);  // the reloaded state, at the same u
+    start_segment(run);
+    segment_start_[3] = static_cast<double>(hold_steps_);
+    segment_start_[4] = converged ? 1.0 : 0.0;
+    steer(run);
   }
 
   /// The stage's end: the shear displacement (the cap of a shear to the critical state) or the
@@ -1006,6 +1084,14 @@ class ShearStage final : public Stage {
   std::array<double, 3> cycle_e0_{};
   double cycle_tau_max_ = 0, cycle_tau_min_ = 0;
   std::vector<std::array<double, 10>> cycles_;
+  /// Of a multi-stage test: the steps of a stage's shear (0: one stage), the stage (0: at
+  /// normal_stress), whether the platen is being reloaded (the box at rest) and for how many
+  /// steps, checks passed in a row; the present stage's start (platen rise, peak tau, its u,
+  /// reload steps, converged) and the finished stages' rows (stages()).
+  std::int64_t segment_ = 0, stage_ = 0, hold_steps_ = 0, hold_passed_ = 0;
+  bool holding_ = false;
+  std::array<double, 5> segment_start_{};
+  std::vector<std::array<double, 7>> segments_;
   std::int64_t ref_every_ = 0;  ///< steps between samples of the damping reference (0: none)
   std::vector<std::vector<double>> ref_samples_;  ///< the window: per sample the strips' sums of
                                                   ///< area v_x, area v_y, area omega, area
@@ -1077,7 +1163,7 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
   // specimen's tau climbs along its stress path to the end: no peak to reach.
   const double u_peak = num("shear_disp_at_peak_mm");
   if (c.shear_platen == PlatenControl::servo && c.cyclic.amplitude == 0.0 &&
-      u_peak >= kQuality.peak_fraction * 1e3 * c.shear_displacement)
+      c.reload_stresses.empty() && u_peak >= kQuality.peak_fraction * 1e3 * c.shear_displacement)
     out.push_back(fmt::format(
         "the peak at u = {:.3f} mm lies in the last {:.0f} % of the shear ({:g} mm): the test may "
         "not have reached it",
@@ -1090,6 +1176,24 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
         1e3 * c.shear_displacement, 1e3 * c.steady.window, num("critical_state_ratio_change"),
         c.steady.ratio_change, num("critical_state_volume_change"), c.steady.volume_change));
   const double energy = num("shear_energy_balance_error");
+  // A multi-stage test: each stage should reach its peak before the next reload, and each
+  // reload hold its stress.
+  if (summary.contains("multi_stage"))
+    for (const auto& st : summary["multi_stage"]) {
+      const double start = 1e3 * c.shear_displacement * (st["stage"].get<double>() - 1.0);
+      if (st["shear_disp_at_peak_mm"].get<double>() - start >=
+          kQuality.peak_fraction * 1e3 * c.shear_displacement)
+        out.push_back(
+            fmt::format("stage {} (at {:g} kPa): its peak lies in the last {:.0f} % of "
+                        "its {:g} mm: it may not have reached it",
+                        st["stage"].get<int>(), st["normal_stress_kPa"].get<double>(),
+                        100.0 * (1.0 - kQuality.peak_fraction), 1e3 * c.shear_displacement));
+      if (!st["reload_converged"].get<bool>())
+        out.push_back(
+            fmt::format("stage {}: the reload to {:g} kPa ran to consolidation.max_steps "
+                        "without holding the stress",
+                        st["stage"].get<int>(), st["normal_stress_kPa"].get<double>()));
+    }
   const double cycle_energy = num("cycle_energy_balance_error_max");
   if (cycle_energy > kQuality.energy_balance)
     out.push_back(fmt::format("energy balance over a cycle off by up to {:.2g} (bound {:g})",
@@ -1242,6 +1346,41 @@ double final_vertical_disp(const Simulation& sim, const ShearStage& shear) {
   return platen_height(sim) - shear.y0();
 }
 
+/// A multi-stage test's summary.json keys (docs/multi-stage.md): a row per stage and the
+/// Mohr-Coulomb line through the stages' peaks (least squares; no interval: one specimen).
+void add_multi_stage_results(nlohmann::json& summary, const CaseConfig& c,
+                             const ShearStage& shear) {
+  summary["protocol"]["reload_stresses_kPa"] = nlohmann::json::array();
+  for (double s : c.reload_stresses) summary["protocol"]["reload_stresses_kPa"].push_back(1e-3 * s);
+  nlohmann::json rows = nlohmann::json::array();
+  std::vector<double> x, y;
+  for (std::size_t k = 0; k < shear.stages().size(); ++k) {
+    const auto& r = shear.stages()[k];
+    rows.push_back({{"stage", k + 1},
+                    {"normal_stress_kPa", 1e-3 * r[0]},
+                    {"peak_shear_stress_kPa", 1e-3 * r[1]},
+                    {"shear_disp_at_peak_mm", 1e3 * r[2]},
+                    {"final_shear_stress_kPa", 1e-3 * r[3]},
+                    {"vertical_disp_change_mm", 1e3 * r[4]},
+                    {"reload_steps", static_cast<std::int64_t>(r[5])},
+                    {"reload_converged", r[6] != 0.0}});
+    x.push_back(1e-3 * r[0]);
+    y.push_back(1e-3 * r[1]);
+  }
+  summary["multi_stage"] = rows;
+  const double n = static_cast<double>(x.size());
+  double mx = 0, my = 0, sxx = 0, sxy = 0;
+  for (std::size_t k = 0; k < x.size(); ++k) mx += x[k] / n, my += y[k] / n;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sxx += (x[k] - mx) * (x[k] - mx);
+    sxy += (x[k] - mx) * (y[k] - my);
+  }
+  const bool fit = x.size() >= 2 && sxx > 0.0;
+  summary["multi_stage_phi_deg"] =
+      fit ? nlohmann::json(std::atan(sxy / sxx) * 180.0 / std::numbers::pi) : nullptr;
+  summary["multi_stage_c_kPa"] = fit ? nlohmann::json(my - sxy / sxx * mx) : nullptr;
+}
+
 /// summary.json's keys of the other test types than the paper's drained, monotonic shear:
 /// constant volume (docs/constant-volume.md), cyclic (docs/cyclic.md), to the critical state
 /// (docs/critical-state.md).
@@ -1261,6 +1400,7 @@ void add_test_type_results(nlohmann::json& summary, const CaseConfig& c, const S
     summary["protocol"]["cycles"] = c.cyclic.cycles;
   }
   if (c.shear_end == ShearEnd::critical_state) summary["protocol"]["until"] = "critical_state";
+  if (!c.reload_stresses.empty()) add_multi_stage_results(summary, c, shear);
   if (c.cyclic.amplitude > 0.0) {
     // docs/cyclic.md: a row per cycle (cycles.csv's values, in its units); no residual (the
     // shear never runs on at large displacement).

@@ -1,13 +1,15 @@
 #pragma once
 // Running a whole case in a test: a fresh folder under the temporary directory, the case run in
-// it on one thread (optionally stopped, after a checkpoint, in its shear stage), and a file's
-// bytes for bitwise comparisons of outputs.
+// it on one thread (optionally stopped, after a checkpoint, in its shear stage), a file's bytes
+// for bitwise comparisons of outputs, and a CSV's columns by name.
 #include <omp.h>
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -44,6 +46,24 @@ inline std::string file_bytes(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+/// A numeric CSV file's columns by their header's names (empty if it cannot be read).
+inline std::map<std::string, std::vector<double>> csv_columns(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream header(line);
+  for (std::string cell; std::getline(header, cell, ',');) names.push_back(cell);
+  std::map<std::string, std::vector<double>> cols;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::size_t k = 0;
+    for (std::string cell; std::getline(ss, cell, ',') && k < names.size(); ++k)
+      cols[names[k]].push_back(std::stod(cell));
+  }
+  return cols;
 }
 
 }  // namespace gs::test

@@ -383,7 +383,8 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"shear.damping_reference", ""},
       {"shear.displacement", "m"},
       {"shear.local_damping", ""},
-      {"shear.platen", ""},  // added with the key (constant volume), dimensionless
+      {"shear.platen", ""},           // added with the key (constant volume), dimensionless
+      {"shear.reload_stresses", ""},  // added with the key (multi-stage loading): a list, no column
       {"shear.speed", "m_per_s"},
       {"shear.steady_ratio_change", ""},  // added with the keys (critical state)
       {"shear.steady_volume_change", ""},

@@ -56,27 +56,9 @@ nlohmann::json run(const CaseConfig& c, const fs::path& dir, int stop_advances =
 }
 
 Rows read_rows(const fs::path& dir) {
-  const std::vector<std::string> names = timeseries_column_names();
-  const auto col = [&](const std::string& n) {
-    return static_cast<std::size_t>(std::find(names.begin(), names.end(), n) - names.begin());
-  };
-  const std::size_t iu = col("shear_disp_mm"), it = col("shear_stress_kPa"),
-                    is = col("normal_stress_kPa"), iy = col("vertical_disp_mm");
-  EXPECT_LT(iy, names.size());
-  Rows r;
-  std::ifstream in(dir / "timeseries.csv");
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
-    r.u.push_back(v.at(iu));
-    r.tau.push_back(v.at(it));
-    r.sn.push_back(v.at(is));
-    r.dy.push_back(v.at(iy));
-  }
-  return r;
+  auto cols = test::csv_columns(dir / "timeseries.csv");
+  return {cols["shear_disp_mm"], cols["shear_stress_kPa"], cols["normal_stress_kPa"],
+          cols["vertical_disp_mm"]};
 }
 
 /// The least-squares slope of y against x over the rows [a, b].

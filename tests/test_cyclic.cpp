@@ -41,29 +41,11 @@ nlohmann::json run(const CaseConfig& c, const fs::path& dir, int stop_advances =
   return test::run_case(c, dir, stop_advances);
 }
 
-/// A CSV's columns by name.
-std::map<std::string, std::vector<double>> read_columns(const fs::path& p) {
-  std::ifstream in(p);
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> names;
-  std::stringstream hs(line);
-  for (std::string cell; std::getline(hs, cell, ',');) names.push_back(cell);
-  std::map<std::string, std::vector<double>> cols;
-  while (std::getline(in, line)) {
-    std::stringstream ss(line);
-    std::size_t k = 0;
-    for (std::string cell; std::getline(ss, cell, ','); ++k)
-      cols[names.at(k)].push_back(std::stod(cell));
-  }
-  return cols;
-}
-
 TEST(Cyclic, TheBoxGoesToPlusAndMinusTheAmplitudeAndEveryCycleBalancesItsEnergy) {
   const CaseConfig c = parse_case(cyclic_json(0.0002, 3), "cyclic.json");
   const fs::path dir = fresh("three");
   const nlohmann::json s = run(c, dir);
-  auto ts = read_columns(dir / "timeseries.csv");
+  auto ts = test::csv_columns(dir / "timeseries.csv");
   const std::vector<double>& u = ts["shear_disp_mm"];
   ASSERT_GT(u.size(), 100u);
   // Within +-A (rows fall on the turns only where a row's spacing divides a leg: within a row),
@@ -77,7 +59,7 @@ TEST(Cyclic, TheBoxGoesToPlusAndMinusTheAmplitudeAndEveryCycleBalancesItsEnergy)
   EXPECT_NEAR(u.back(), 0.0, 1e-9);
   // cycles.csv: three rows, each balancing its energy to the bound of the shear's balance
   // (docs/case-format.md, Quality: 1 %), and the cycles' work adds up to the shear's.
-  auto cy = read_columns(dir / "cycles.csv");
+  auto cy = test::csv_columns(dir / "cycles.csv");
   ASSERT_EQ(cy["cycle"].size(), 3u);
   double work = 0.0;
   for (std::size_t k = 0; k < 3; ++k) {
@@ -109,9 +91,9 @@ TEST(Cyclic, ASmallCycleReturnsNearItsStart) {
   const fs::path small_dir = fresh("small"), large_dir = fresh("large");
   run(parse_case(cyclic_json(0.000005, 1), "small.json"), small_dir);
   run(parse_case(cyclic_json(0.0002, 1), "large.json"), large_dir);
-  auto small = read_columns(small_dir / "cycles.csv");
-  auto large = read_columns(large_dir / "cycles.csv");
-  auto large_ts = read_columns(large_dir / "timeseries.csv");
+  auto small = test::csv_columns(small_dir / "cycles.csv");
+  auto large = test::csv_columns(large_dir / "cycles.csv");
+  auto large_ts = test::csv_columns(large_dir / "timeseries.csv");
   ASSERT_EQ(small["cycle"].size(), 1u);
   ASSERT_EQ(large["cycle"].size(), 1u);
   double excursion = 0.0;

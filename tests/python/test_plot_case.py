@@ -70,3 +70,20 @@ def test_critical_state_case_shades_its_last_window(tmp_path):
 def test_drained_case_has_no_window(tmp_path):
     fig = pc.draw(make_case(tmp_path, "servo"))
     assert not fig.axes[0].patches
+
+
+def test_multi_stage_case_marks_its_stage_peaks(tmp_path):
+    d = make_case(tmp_path, "servo")
+    (d / "summary.json").write_text(json.dumps(
+        {"multi_stage": [{"normal_stress_kPa": 100, "peak_shear_stress_kPa": 80,
+                          "shear_disp_at_peak_mm": 0.2},
+                         {"normal_stress_kPa": 200, "peak_shear_stress_kPa": 150,
+                          "shear_disp_at_peak_mm": 0.5}],
+         "multi_stage_phi_deg": 35.0, "multi_stage_c_kPa": 10.0}))
+    ax = pc.draw(d).axes[0]
+    marks = [ln for ln in ax.lines if ln.get_label().startswith("stage peaks")]
+    assert len(marks) == 1
+    x, y = marks[0].get_data()
+    assert list(x) == [0.2, 0.5] and list(y) == [80, 150]
+    assert "35.0" in marks[0].get_label() and "10.0 kPa" in marks[0].get_label()
+    assert sorted(t.get_text() for t in ax.texts) == ["100 kPa", "200 kPa"]
