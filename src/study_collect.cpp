@@ -261,6 +261,42 @@ std::size_t write_envelopes(const Study& s, const fs::path& dir,
   return env.size();
 }
 
+/// multi_stage_envelope.csv (docs/multi-stage.md): per cell, the Mohr-Coulomb line through the
+/// stage peaks of its replicates' multi-stage tests (summary.json multi_stage), with 95 %
+/// intervals over all those points; none (and a stale file removed) when no case has stages.
+/// The number of cells with stage points.
+std::size_t write_multi_stage_envelopes(const fs::path& dir, const std::vector<CellRows>& cells) {
+  std::string t =
+      "cell,cases,points,normal_stresses,phi_deg,phi_deg_ci95_low,phi_deg_ci95_high,c_kPa,"
+      "c_kPa_ci95_low,c_kPa_ci95_high,r2,scatter_kPa\n";
+  std::size_t rows = 0;
+  for (const CellRows& cell : cells) {
+    std::vector<double> sigma, tau;
+    std::size_t cases = 0;
+    for (const nlohmann::json* sum : cell.summaries) {
+      const auto it = sum->find("multi_stage");
+      if (it == sum->end() || !it->is_array()) continue;
+      ++cases;
+      for (const auto& st : *it) {
+        sigma.push_back(st.at("normal_stress_kPa").get<double>());
+        tau.push_back(st.at("peak_shear_stress_kPa").get<double>());
+      }
+    }
+    if (cases == 0) continue;
+    const MohrCoulomb m = fit_mohr_coulomb(sigma, tau, 0.95, 2);
+    t += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", cell.id, cases, sigma.size(),
+                     m.normal_stresses, csv_number(m.phi_deg), csv_number(m.phi_low_deg),
+                     csv_number(m.phi_high_deg), csv_number(m.c_kPa), csv_number(m.c_low_kPa),
+                     csv_number(m.c_high_kPa), csv_number(m.r2), csv_number(m.scatter_kPa));
+    ++rows;
+  }
+  if (rows > 0)
+    write_file_atomic((dir / "multi_stage_envelope.csv").string(), t);
+  else
+    fs::remove(dir / "multi_stage_envelope.csv");
+  return rows;
+}
+
 /// The cases collect left out, and why: questionable ones (from the cells, the pivot tables and
 /// the envelopes) and those without a summary.
 void print_left_out(const Study& s, std::size_t left_out, const std::vector<std::string>& missing) {
@@ -306,6 +342,9 @@ int study_collect(const StudyOptions& o) {
     for (const char* f : {"envelope.csv", "envelope_points.csv"}) fs::remove(dir / f);
     if (!o.quiet) std::printf("collect: no envelope.csv: %s\n", no_envelope.c_str());
   }
+  const std::size_t staged = write_multi_stage_envelopes(dir, cells);
+  if (staged > 0 && !o.quiet)
+    std::printf("collect: multi_stage_envelope.csv (%zu cells of multi-stage tests)\n", staged);
   print_left_out(s, left_out, collected.missing);
   if (!o.quiet)
     std::printf(

@@ -339,6 +339,7 @@ TEST(EnvelopeCollect, EnvelopeCsvHoldsTheFitsOfEachGroupComputedByHand) {
   EXPECT_NEAR(num(pts[1]["psi_peak_deg"]), kDeg * std::atan(0.22), 1e-9);
   EXPECT_EQ(pts[1]["critical_state_reached"], "");  // sheared to a displacement
   EXPECT_EQ(a["critical_state_cases"], "0");
+  EXPECT_FALSE(fs::exists(f.results / "multi_stage_envelope.csv"));  // no multi-stage test
   fs::remove_all(f.root);
 }
 
@@ -368,6 +369,53 @@ TEST(EnvelopeCollect, TheCriticalStateEnvelopeFitsTheCasesThatReachedIt) {
   ASSERT_EQ(pts.size(), 6u);
   EXPECT_EQ(pts[3]["critical_state_reached"], "false");
   EXPECT_EQ(pts[0]["critical_state_reached"], "true");
+  fs::remove_all(f.root);
+}
+
+TEST(EnvelopeCollect, MultiStageEnvelopeFitsTheStagePeaksOfACellsReplicates) {
+  // A study of multi-stage tests (no normal_stress dimension): two replicates of mu_r 0, their
+  // stages at 50, 100 and 200 kPa.
+  Folder f;
+  f.root = temp_dir();
+  f.results = f.root / "results";
+  f.file = f.root / "ms.json";
+  write(f.file,
+        nlohmann::json({{"name", "ms"},
+                        {"samples", {{"coarse", {{"library", kSamples}, {"seed", 1}}}}},
+                        {"replicates", 2},
+                        {"base", {{"normal_stress", 50000}}},
+                        {"matrix", {{{"parameter", "rolling_friction"}, {"values", {0.0}}}}}})
+            .dump());
+  write(f.results / "study.json", R"({"name": "ms"})");
+  const std::vector<double> s = {50, 100, 200, 50, 100, 200}, peak = {40, 70, 131, 44, 74, 129};
+  for (int r = 0; r < 2; ++r) {
+    nlohmann::json stages = nlohmann::json::array();
+    for (int k = 0; k < 3; ++k)
+      stages.push_back({{"stage", k + 1},
+                        {"normal_stress_kPa", s[3 * r + k]},
+                        {"peak_shear_stress_kPa", peak[3 * r + k]}});
+    const std::string id = r == 0 ? "coarse-mur0" : "coarse-mur0-rep2";
+    write(f.results / id / "summary.json",
+          nlohmann::json(
+              {{"case", id}, {"peak_shear_stress_kPa", peak[3 * r + 2]}, {"multi_stage", stages}})
+              .dump());
+    write(f.results / id / "status.json", R"({"state": "done"})");
+  }
+  std::string out;
+  ASSERT_EQ(collect(f, &out), 0);
+  EXPECT_NE(out.find("multi_stage_envelope.csv (1 cells"), std::string::npos) << out;
+  auto rows = read_csv(f.results / "multi_stage_envelope.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  auto a = rows[0];
+  EXPECT_EQ(a["#fields"], a["#header"]);
+  EXPECT_EQ(a["cell"], "coarse-mur0");
+  EXPECT_EQ(a["cases"], "2");
+  EXPECT_EQ(a["points"], "6");
+  const HandLine h = hand_line(s, peak);
+  const double tq = 2.776445105;  // t(0.975; 4)
+  EXPECT_NEAR(num(a["phi_deg"]), kDeg * std::atan(h.b), 1e-9);
+  EXPECT_NEAR(num(a["phi_deg_ci95_high"]), kDeg * std::atan(h.b + tq * h.se_b), 1e-6);
+  EXPECT_NEAR(num(a["c_kPa"]), h.a, 1e-9);
   fs::remove_all(f.root);
 }
 
