@@ -105,10 +105,12 @@ void check_case_bounds(const CaseConfig& c, const std::string& file, const std::
   check_steps(static_cast<double>(c.consolidation.max_steps), at + "/consolidation/max_steps");
   const double dt = estimated_case_time_step(c);
   const double v = c.shear_speed;
-  const bool cyclic = c.cyclic.amplitude > 0.0;
+  const bool cyclic = c.cyclic.any();
   const double stages = static_cast<double>(c.reload_stresses.size() + 1);  // multi-stage
+  // A stress-controlled cycle travels at most 4 caps.
+  const double reach = c.cyclic.amplitude > 0.0 ? c.cyclic.amplitude : c.shear_displacement;
   const double shear_steps =
-      cyclic ? 4.0 * c.cyclic.cycles * std::max(1.0, std::round(c.cyclic.amplitude / (v * dt)))
+      cyclic ? 4.0 * c.cyclic.cycles * std::max(1.0, std::round(reach / (v * dt)))
              : stages * std::ceil(c.shear_displacement / (v * dt));
   if (stages > 1.0)
     check_steps((stages - 1.0) * static_cast<double>(c.consolidation.max_steps),
@@ -116,7 +118,7 @@ void check_case_bounds(const CaseConfig& c, const std::string& file, const std::
   check_steps(shear_steps,
               cyclic ? fmt::format("{}/shear: {} cycles of {:.3g} m at {:.3g} m/s with a time "
                                    "step of about {:.3g} s",
-                                   at, c.cyclic.cycles, c.cyclic.amplitude, v, dt)
+                                   at, c.cyclic.cycles, reach, v, dt)
                      : fmt::format("{}/shear: displacement {:.3g} m at {:.3g} m/s with a time "
                                    "step of about {:.3g} s",
                                    at, c.shear_displacement, v, dt));

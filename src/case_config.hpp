@@ -72,6 +72,11 @@ struct SteadyStateParams {
 struct CyclicParams {
   double amplitude = 0.0;  ///< [m]; 0: a monotonic shear (the paper's)
   int cycles = 1;          ///< [-]
+  /// Stress-controlled instead [Pa] (> 0; amplitude then 0): the box turns where tau reaches
+  /// +-stress_amplitude, a cycle ends where tau crosses 0 upwards, and shear_displacement caps
+  /// |u| (docs/cyclic.md).
+  double stress_amplitude = 0.0;
+  bool any() const { return amplitude > 0.0 || stress_amplitude > 0.0; }
 };
 
 struct OutputParams {

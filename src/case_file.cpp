@@ -37,12 +37,24 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
     node->finish();
     node.reset();
   }
-  if (group == "shear" && c.cyclic.amplitude > 0.0 && !c.reload_stresses.empty())
+  if (group == "shear" && c.cyclic.amplitude > 0.0 && c.cyclic.stress_amplitude > 0.0)
+    root.child("shear")
+        .child("cyclic_stress_amplitude")
+        .fail(
+            "a cyclic shear is displacement- or stress-controlled: give cyclic_amplitude or "
+            "cyclic_stress_amplitude, not both");
+  if (group == "shear" && c.cyclic.any() && !c.reload_stresses.empty())
     root.child("shear")
         .child("reload_stresses")
         .fail("multi-stage loading is a monotonic shear: not with shear.cyclic_amplitude");
-  if (group == "shear" && c.cyclic.amplitude > 0.0) {
-    // A cyclic shear (docs/cyclic.md): the amplitude, not the displacement, reaches out.
+  if (group == "shear" && c.cyclic.any()) {
+    // A cyclic shear (docs/cyclic.md): the amplitude (stress-controlled: the displacement, its
+    // cap) reaches out.
+    if (c.cyclic.stress_amplitude > 0.0 && c.shear_displacement >= c.box.extension_length)
+      root.fail(
+          fmt::format("shear displacement {} m (the cap on |u| of a stress-controlled cyclic "
+                      "shear) needs box.extension_length > it (is {} m)",
+                      c.shear_displacement, c.box.extension_length));
     if (c.cyclic.amplitude >= c.box.extension_length)
       root.fail(fmt::format("shear cyclic_amplitude {} m needs box.extension_length > it (is {} m)",
                             c.cyclic.amplitude, c.box.extension_length));

@@ -390,13 +390,19 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
              "the window) [-]",
              member<&CaseConfig::steady, &SteadyStateParams::volume_change>()),
       critical));
-  const auto cyclic = [](const CaseConfig& c) { return c.cyclic.amplitude > 0.0; };
+  const auto cyclic = [](const CaseConfig& c) { return c.cyclic.any(); };
   t.push_back(written_when(
       quantity("shear/cyclic_amplitude", Q::length, K::non_negative, protocol,
                "a cyclic shear: the upper box to +amplitude, through the start to -amplitude and "
                "back, `cycles` times (0: a monotonic shear; docs/cyclic.md) [m]",
                member<&CaseConfig::cyclic, &CyclicParams::amplitude>()),
       cyclic));
+  t.push_back(written_when(
+      quantity("shear/cyclic_stress_amplitude", Q::stress, K::non_negative, protocol,
+               "a stress-controlled cyclic shear: the box turns where tau reaches +-this, "
+               "shear/displacement caps |u| (0: none; docs/cyclic.md) [Pa]",
+               member<&CaseConfig::cyclic, &CyclicParams::stress_amplitude>()),
+      [](const CaseConfig& c) { return c.cyclic.stress_amplitude > 0.0; }));
   t.push_back(written_when(simple("shear/cycles", KeyKind::integer, K::positive_integer, protocol,
                                   "the number of cycles of a cyclic shear [-]",
                                   member<&CaseConfig::cyclic, &CyclicParams::cycles>()),

@@ -535,7 +535,7 @@ constexpr std::size_t kReferenceWindow = 20;
 constexpr const char* kCyclesHeader =
     "cycle,shear_stress_max_kPa,shear_stress_min_kPa,shear_stress_end_kPa,vertical_disp_end_mm,"
     "normal_stress_end_kPa,stored_energy_change_J_per_m,dissipated_J_per_m,work_J_per_m,"
-    "energy_balance_error\n";
+    "energy_balance_error,shear_disp_max_mm,shear_disp_min_mm\n";
 
 class ShearStage final : public Stage {
  public:
@@ -562,6 +562,11 @@ class ShearStage final : public Stage {
       quarter_ = std::max<std::int64_t>(1, std::llround(c_.cyclic.amplitude / (v * dt)));
       total_ = 4 * quarter_ * c_.cyclic.cycles;
     }
+    if (c_.cyclic.stress_amplitude > 0.0) {
+      // Stress-controlled: the turns follow tau; a cycle travels at most 4 caps (the bound).
+      stress_cyclic_ = true;
+      total_ = 4 * c_.cyclic.cycles * std::max<std::int64_t>(1, total_);
+    }
     every_ = std::max<std::int64_t>(1, std::llround(c_.output.interval / (v * dt)));
     if (c_.shear_damping_reference == DampingReference::mean_flow)
       ref_every_ = std::max<std::int64_t>(1, std::llround(kReferenceInterval / (v * dt)));
@@ -576,7 +581,7 @@ class ShearStage final : public Stage {
   bool advance(CaseRun& run) override {
     if (rows_ == 0) {
       record(run);  // the consolidated state, before the first shear step
-      if (quarter_ > 0) start_cycle(run);
+      if (quarter_ > 0 || stress_cyclic_) start_cycle(run);
       if (segment_ > 0) start_segment(run);
     }
     if (holding_) return hold(run), false;
@@ -600,9 +605,14 @@ class ShearStage final : public Stage {
     if (quarter_ == 0 || row_trigger().fires(step_) || step_ >= total_) record(run);
     if (quarter_ > 0 && step_ % quarter_ == 0) turn(run);
     if (segment_ > 0 && step_ % segment_ == 0) end_segment(run);
+    if (stress_cyclic_) stress_turn(run);
     return done();
   }
   double fraction(const CaseRun&) const override {
+    if (stress_cyclic_)
+      return capped_ ? 1.0
+                     : std::min(1.0, (static_cast<double>(cycles_.size()) + phase_ / 3.0) /
+                                         static_cast<double>(c_.cyclic.cycles));
     return total_ > 0 ? static_cast<double>(step_) / static_cast<double>(total_) : 1.0;
   }
   std::string detail(const CaseRun&) const override {
@@ -610,39 +620,17 @@ class ShearStage final : public Stage {
       return fmt::format("stage {}/{} at {:.0f} kPa{}, u = {:.3f} mm, tau = {:.1f} kPa", stage_ + 1,
                          c_.reload_stresses.size() + 1, 1e-3 * target(),
                          holding_ ? " (reloading)" : "", 1e3 * u_, 1e-3 * tau_);
-    if (quarter_ > 0)
-      return fmt::format("cycle {}/{}, u = {:+.3f} mm, tau = {:.1f} kPa",
-                         std::min<std::int64_t>(step_ / (4 * quarter_) + 1, c_.cyclic.cycles),
-                         c_.cyclic.cycles, 1e3 * u_, 1e-3 * tau_);
+    if (quarter_ > 0 || stress_cyclic_)
+      return fmt::format(
+          "cycle {}/{}, u = {:+.3f} mm, tau = {:.1f} kPa",
+          std::min<std::int64_t>(static_cast<std::int64_t>(cycles_.size()) + 1, c_.cyclic.cycles),
+          c_.cyclic.cycles, 1e3 * u_, 1e-3 * tau_);
     return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * u_,
                        1e3 * c_.shear_displacement, 1e-3 * tau_);
   }
   void end(CaseRun& run) override {
-    const bool critical = c_.shear_end == ShearEnd::critical_state;
-    const bool cyclic = quarter_ > 0;
     run.records["shear"] = {
-        {"steps", step_},
-        {"criterion",
-         segment_ > 0 ? fmt::format("{} stages of {} m at {} m/s, reloaded between them to {} Pa",
-                                    c_.reload_stresses.size() + 1, c_.shear_displacement,
-                                    c_.shear_speed, fmt::join(c_.reload_stresses, ", "))
-         : cyclic     ? fmt::format("{} cycles of +-{} m at {} m/s", c_.cyclic.cycles,
-                                    c_.cyclic.amplitude, c_.shear_speed)
-         : critical ? fmt::format("the steady state over {} m of shear displacement (stress ratio "
-                                  "change <= {}, volume change <= {}), at most {} m at {} m/s",
-                                  c_.steady.window, c_.steady.ratio_change, c_.steady.volume_change,
-                                  c_.shear_displacement, c_.shear_speed)
-                    : fmt::format("shear displacement {} m at {} m/s", c_.shear_displacement,
-                                  c_.shear_speed)},
-        {"end_condition",
-         cyclic ? fmt::format("{} cycles of +-{:.4f} mm ({} steps a leg) in {} steps at {} m/s",
-                              cycles_.size(), 1e3 * c_.cyclic.amplitude, quarter_, step_,
-                              c_.shear_speed)
-                : fmt::format("{} u = {:.4f} mm in {} steps at {} m/s",
-                              !critical ? "sheared to"
-                              : steady_ ? "the steady state held at"
-                                        : "no steady state by the cap:",
-                              1e3 * u_, step_, c_.shear_speed)}};
+        {"steps", step_}, {"criterion", criterion_text()}, {"end_condition", end_text()}};
     run.records["final"] = write_field_measurements(run, c_, "final");
     if (std::FILE* f = run.stream("velocity_profile.csv", "y_mm,vx_over_shear_speed\n")) {
       const std::vector<double> prof = velocity_profile_ratio();
@@ -704,6 +692,12 @@ class ShearStage final : public Stage {
     f("cycle_shear_stress_min", nullptr, s.cycle_tau_min_, false);
     f("cycles", nullptr, s.cycles_, false);
     f("steps_per_stage", nullptr, s.segment_, false);
+    f("stress_cyclic", nullptr, s.stress_cyclic_, false);
+    f("cycle_direction", nullptr, s.sdir_, false);
+    f("cycle_phase", nullptr, s.phase_, false);
+    f("cycle_capped", nullptr, s.capped_, false);
+    f("cycle_shear_disp_max", nullptr, s.cycle_u_max_, false);
+    f("cycle_shear_disp_min", nullptr, s.cycle_u_min_, false);
     f("stage", nullptr, s.stage_, false);
     f("reloading", nullptr, s.holding_, false);
     f("reload_steps", nullptr, s.hold_steps_, false);
@@ -742,7 +736,9 @@ class ShearStage final : public Stage {
   double window_ratio_change() const { return ratio_change_; }
   double window_volume_change() const { return volume_change_; }
   /// Of a cyclic shear: a row per finished cycle (cycles.csv's values, SI).
-  const std::vector<std::array<double, 10>>& cycles() const { return cycles_; }
+  const std::vector<std::array<double, 12>>& cycles() const { return cycles_; }
+  /// A stress-controlled cyclic shear that reached the cap on |u| before its cycles.
+  bool capped() const { return capped_; }
   /// Of a multi-stage test: a row per stage (its normal stress target, the peak tau and its u,
   /// tau at its end, the platen's rise over it, the reload's steps before it and whether the
   /// reload converged (1) or ran to consolidation.max_steps (0); SI).
@@ -809,16 +805,18 @@ class ShearStage final : public Stage {
       const double y_bottom = w[kBottom].a.y;
       const VelocityProfile vp = velocity_profile(sim, y_bottom, y_bottom + y0_, kVelocityStrips);
       // A cyclic shear's rows count in the direction of the leg that ended at them.
-      const double sign = quarter_ > 0 ? direction(step_ - 1) : 1.0;
+      const double sign = quarter_ > 0 || stress_cyclic_ ? direction(step_ - 1) : 1.0;
       for (int k = 0; k < kVelocityStrips; ++k) {
         prof_avx_[k] += sign * vp.area_vx[k];
         prof_a_[k] += vp.area[k];
       }
     }
     min_dy_ = std::min(min_dy_, dy);
-    if (quarter_ > 0 && !first) {
+    if ((quarter_ > 0 || stress_cyclic_) && !first) {
       cycle_tau_max_ = std::max(cycle_tau_max_, tau_);
       cycle_tau_min_ = std::min(cycle_tau_min_, tau_);
+      cycle_u_max_ = std::max(cycle_u_max_, u_);
+      cycle_u_min_ = std::min(cycle_u_min_, u_);
     }
     if (segment_ > 0 && !first && !holding_ && tau_ > segment_start_[1]) {
       segment_start_[1] = tau_;  // the stage's peak so far, and its u
@@ -851,6 +849,7 @@ class ShearStage final : public Stage {
   /// A cyclic shear's direction of the step that starts at `step`: +1 on the legs to +A and from
   /// -A back to the start, -1 on the two legs between.
   double direction(std::int64_t step) const {
+    if (stress_cyclic_) return sdir_;  // the leg's, turned by stress_turn
     if (quarter_ == 0) return 1.0;
     const std::int64_t phase = step % (4 * quarter_);
     return phase < quarter_ || phase >= 3 * quarter_ ? 1.0 : -1.0;
@@ -877,6 +876,31 @@ class ShearStage final : public Stage {
     const EnergyBudget e = run.sim->energy();
     cycle_e0_ = {e.kinetic + e.strain, e.friction + e.rolling + e.damping(), e.work()};
     cycle_tau_max_ = cycle_tau_min_ = tau_;
+    cycle_u_max_ = cycle_u_min_ = u_;
+  }
+  /// A stress-controlled cyclic shear after each row: the box turns down where tau reaches
+  /// +amplitude (phase 0), up where it reaches -amplitude (phase 1), and the cycle ends where tau
+  /// is back at 0 or above on the way up (phase 2), the next one going on up; |u| at the cap
+  /// (shear_displacement) ends the shear.
+  void stress_turn(CaseRun& run) {
+    const double a = c_.cyclic.stress_amplitude;
+    if (std::fabs(u_) >= c_.shear_displacement) {
+      capped_ = true;
+      return;
+    }
+    if (phase_ == 0 && tau_ >= a) {
+      phase_ = 1;
+      sdir_ = -1.0;
+      steer(run);
+    } else if (phase_ == 1 && tau_ <= -a) {
+      phase_ = 2;
+      sdir_ = 1.0;
+      steer(run);
+    } else if (phase_ == 2 && tau_ >= 0.0) {
+      end_cycle(run);
+      phase_ = 0;
+      if (!done()) start_cycle(run);
+    }
   }
   /// The cycle's row: its number, the largest and smallest tau over its rows, tau, dy and
   /// sigma_n at its end, and the change of stored energy, the dissipation and the work over it,
@@ -888,14 +912,18 @@ class ShearStage final : public Stage {
     const double stored = e.kinetic + e.strain - cycle_e0_[0];
     const double lost = e.friction + e.rolling + e.damping() - cycle_e0_[1];
     const double work = e.work() - cycle_e0_[2];
+    const double u = upper_box_offset(w);
     cycles_.push_back({static_cast<double>(cycles_.size() + 1), std::max(cycle_tau_max_, tau),
                        std::min(cycle_tau_min_, tau), tau, platen_height(*run.sim) - y0_, sn,
-                       stored, lost, work, lost != 0.0 ? (work - stored - lost) / lost : 0.0});
+                       stored, lost, work, lost != 0.0 ? (work - stored - lost) / lost : 0.0,
+                       std::max(cycle_u_max_, u), std::min(cycle_u_min_, u)});
     if (std::FILE* f = run.stream("cycles.csv", kCyclesHeader)) {
       const auto& r = cycles_.back();
-      fmt::print(f, "{:.0f},{:.5f},{:.5f},{:.5f},{:.6f},{:.5f},{:.8e},{:.8e},{:.8e},{:.6e}\n", r[0],
-                 1e-3 * r[1], 1e-3 * r[2], 1e-3 * r[3], 1e3 * r[4], 1e-3 * r[5], r[6], r[7], r[8],
-                 r[9]);
+      fmt::print(f,
+                 "{:.0f},{:.5f},{:.5f},{:.5f},{:.6f},{:.5f},{:.8e},{:.8e},{:.8e},{:.6e},{:.6f},"
+                 "{:.6f}\n",
+                 r[0], 1e-3 * r[1], 1e-3 * r[2], 1e-3 * r[3], 1e3 * r[4], 1e-3 * r[5], r[6], r[7],
+                 r[8], r[9], 1e3 * r[10], 1e3 * r[11]);
     }
   }
 
@@ -945,9 +973,50 @@ class ShearStage final : public Stage {
     steer(run);
   }
 
+  /// The stage record's criterion: what ends the shear of this test type.
+  std::string criterion_text() const {
+    const double v = c_.shear_speed;
+    if (segment_ > 0)
+      return fmt::format("{} stages of {} m at {} m/s, reloaded between them to {} Pa",
+                         c_.reload_stresses.size() + 1, c_.shear_displacement, v,
+                         fmt::join(c_.reload_stresses, ", "));
+    if (stress_cyclic_)
+      return fmt::format("{} cycles of tau +-{} Pa at {} m/s, |u| at most {} m", c_.cyclic.cycles,
+                         c_.cyclic.stress_amplitude, v, c_.shear_displacement);
+    if (quarter_ > 0)
+      return fmt::format("{} cycles of +-{} m at {} m/s", c_.cyclic.cycles, c_.cyclic.amplitude, v);
+    if (c_.shear_end == ShearEnd::critical_state)
+      return fmt::format(
+          "the steady state over {} m of shear displacement (stress ratio change <= {}, volume "
+          "change <= {}), at most {} m at {} m/s",
+          c_.steady.window, c_.steady.ratio_change, c_.steady.volume_change, c_.shear_displacement,
+          v);
+    return fmt::format("shear displacement {} m at {} m/s", c_.shear_displacement, v);
+  }
+  /// The stage record's end condition: how the shear ended.
+  std::string end_text() const {
+    const double v = c_.shear_speed;
+    if (stress_cyclic_)
+      return fmt::format("{} cycles of tau +-{:g} kPa in {} steps at {} m/s{}", cycles_.size(),
+                         1e-3 * c_.cyclic.stress_amplitude, step_, v,
+                         capped_ ? fmt::format(", stopped in cycle {} at |u| = {:g} mm (the cap)",
+                                               cycles_.size() + 1, 1e3 * c_.shear_displacement)
+                                 : "");
+    if (quarter_ > 0)
+      return fmt::format("{} cycles of +-{:.4f} mm ({} steps a leg) in {} steps at {} m/s",
+                         cycles_.size(), 1e3 * c_.cyclic.amplitude, quarter_, step_, v);
+    const char* how = c_.shear_end != ShearEnd::critical_state ? "sheared to"
+                      : steady_                                ? "the steady state held at"
+                                                               : "no steady state by the cap:";
+    return fmt::format("{} u = {:.4f} mm in {} steps at {} m/s", how, 1e3 * u_, step_, v);
+  }
+
   /// The stage's end: the shear displacement (the cap of a shear to the critical state) or the
   /// steady state.
-  bool done() const { return step_ >= total_ || steady_; }
+  bool done() const {
+    return step_ >= total_ || steady_ || capped_ ||
+           (stress_cyclic_ && static_cast<int>(cycles_.size()) >= c_.cyclic.cycles);
+  }
 
   /// A shear to the critical state: the row joins the window (the rows of the last
   /// steady.window of u) and, from u = 2 windows on, the lines through it say whether the steady
@@ -1083,7 +1152,13 @@ class ShearStage final : public Stage {
   std::int64_t quarter_ = 0;
   std::array<double, 3> cycle_e0_{};
   double cycle_tau_max_ = 0, cycle_tau_min_ = 0;
-  std::vector<std::array<double, 10>> cycles_;
+  std::vector<std::array<double, 12>> cycles_;
+  double cycle_u_max_ = 0, cycle_u_min_ = 0;  ///< the extremes of u over the cycle's rows
+  /// Of a stress-controlled cyclic shear: the leg's direction, its phase (0: up to +amplitude, 1:
+  /// down to -amplitude, 2: up to tau = 0), and whether the cap on |u| ended the shear.
+  bool stress_cyclic_ = false, capped_ = false;
+  double sdir_ = 1.0;
+  int phase_ = 0;
   /// Of a multi-stage test: the steps of a stage's shear (0: one stage), the stage (0: at
   /// normal_stress), whether the platen is being reloaded (the box at rest) and for how many
   /// steps, checks passed in a row; the present stage's start (platen rise, peak tau, its u,
@@ -1162,8 +1237,8 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
   // A drained test should reach its peak before the end. Under constant volume a dilative
   // specimen's tau climbs along its stress path to the end: no peak to reach.
   const double u_peak = num("shear_disp_at_peak_mm");
-  if (c.shear_platen == PlatenControl::servo && c.cyclic.amplitude == 0.0 &&
-      c.reload_stresses.empty() && u_peak >= kQuality.peak_fraction * 1e3 * c.shear_displacement)
+  if (c.shear_platen == PlatenControl::servo && !c.cyclic.any() && c.reload_stresses.empty() &&
+      u_peak >= kQuality.peak_fraction * 1e3 * c.shear_displacement)
     out.push_back(fmt::format(
         "the peak at u = {:.3f} mm lies in the last {:.0f} % of the shear ({:g} mm): the test may "
         "not have reached it",
@@ -1395,13 +1470,16 @@ void add_test_type_results(nlohmann::json& summary, const CaseConfig& c, const S
     summary["normal_stress_change_kPa"] = 1e-3 * (last - first);
     summary["stress_ratio_peak"] = shear.stress_ratio_peak();
   }
-  if (c.cyclic.amplitude > 0.0) {
-    summary["protocol"]["cyclic_amplitude_mm"] = 1e3 * c.cyclic.amplitude;
+  if (c.cyclic.any()) {
+    if (c.cyclic.amplitude > 0.0)
+      summary["protocol"]["cyclic_amplitude_mm"] = 1e3 * c.cyclic.amplitude;
+    else
+      summary["protocol"]["cyclic_stress_amplitude_kPa"] = 1e-3 * c.cyclic.stress_amplitude;
     summary["protocol"]["cycles"] = c.cyclic.cycles;
   }
   if (c.shear_end == ShearEnd::critical_state) summary["protocol"]["until"] = "critical_state";
   if (!c.reload_stresses.empty()) add_multi_stage_results(summary, c, shear);
-  if (c.cyclic.amplitude > 0.0) {
+  if (c.cyclic.any()) {
     // docs/cyclic.md: a row per cycle (cycles.csv's values, in its units); no residual (the
     // shear never runs on at large displacement).
     summary["residual_shear_stress_kPa"] = nullptr;
@@ -1417,10 +1495,17 @@ void add_test_type_results(nlohmann::json& summary, const CaseConfig& c, const S
                         {"stored_energy_change_J_per_m", r[6]},
                         {"dissipated_J_per_m", r[7]},
                         {"work_J_per_m", r[8]},
-                        {"energy_balance_error", r[9]}});
+                        {"energy_balance_error", r[9]},
+                        {"shear_disp_max_mm", 1e3 * r[10]},
+                        {"shear_disp_min_mm", 1e3 * r[11]}});
       worst = std::max(worst, std::fabs(r[9]));
     }
     summary["cycles"] = cycles;
+    if (c.cyclic.stress_amplitude > 0.0) {
+      // A stress-controlled shear that ran to the cap failed in its next cycle (docs/cyclic.md).
+      summary["cyclic_capped"] = shear.capped();
+      summary["cycles_done"] = shear.cycles().size();
+    }
     summary["cycle_energy_balance_error_max"] = worst;
     if (!shear.cycles().empty()) {
       summary["cycle_dissipated_first_J_per_m"] = shear.cycles().front()[7];

@@ -2,6 +2,7 @@
 // Running a whole case in a test: a fresh folder under the temporary directory, the case run in
 // it on one thread (optionally stopped, after a checkpoint, in its shear stage), a file's bytes
 // for bitwise comparisons of outputs, and a CSV's columns by name.
+#include <gtest/gtest.h>
 #include <omp.h>
 
 #include <filesystem>
@@ -46,6 +47,26 @@ inline std::string file_bytes(const std::filesystem::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+/// Runs the case straight, then, for each of `advances`, stopped after that many advances of its
+/// shear stage and resumed: `files` of the resumed run must equal the straight run's, byte for
+/// byte. Folders under the temporary directory named after `tag`.
+inline void expect_resumes_bitwise(const CaseConfig& c, const std::string& tag,
+                                   const std::vector<int>& advances,
+                                   const std::vector<std::string>& files) {
+  const std::filesystem::path straight = fresh_dir(tag + "_straight");
+  ASSERT_FALSE(run_case(c, straight).is_null());
+  for (const int n : advances) {
+    const std::filesystem::path d = fresh_dir(tag + "_resumed_" + std::to_string(n));
+    EXPECT_TRUE(run_case(c, d, n).is_null()) << "did not stop after " << n << " advances";
+    ASSERT_TRUE(std::filesystem::exists(d / "checkpoint.h5"));
+    ASSERT_FALSE(run_case(c, d).is_null());
+    for (const std::string& f : files)
+      EXPECT_EQ(file_bytes(d / f), file_bytes(straight / f)) << f << " after " << n;
+    std::filesystem::remove_all(d);
+  }
+  std::filesystem::remove_all(straight);
 }
 
 /// A numeric CSV file's columns by their header's names (empty if it cannot be read).

@@ -380,6 +380,7 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"servo.max_speed", "m_per_s"},
       {"shear.cycles", ""},  // added with the keys (cyclic shear)
       {"shear.cyclic_amplitude", "m"},
+      {"shear.cyclic_stress_amplitude", "Pa"},
       {"shear.damping_reference", ""},
       {"shear.displacement", "m"},
       {"shear.local_damping", ""},

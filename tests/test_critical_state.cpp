@@ -158,23 +158,9 @@ TEST(CriticalState, ConstantVolumeJudgesTheNormalStress) {
 }
 
 TEST(CriticalState, StoppedMidWindowResumesToTheSameBits) {
-  const CaseConfig c = cs_case();
-  const fs::path straight = fresh("straight");
-  const nlohmann::json s0 = run(c, straight);
-  ASSERT_FALSE(s0.is_null());
   // Each advance of the shear is a row (1e-5 m): 130 rows is past two windows of 0.5 mm.
-  for (const int advances : {30, 130}) {
-    const fs::path d = fresh("resumed_" + std::to_string(advances));
-    EXPECT_TRUE(run(c, d, advances).is_null());
-    ASSERT_TRUE(fs::exists(d / "checkpoint.h5"));
-    const nlohmann::json s1 = run(c, d);
-    ASSERT_FALSE(s1.is_null());
-    for (const char* f : {"summary.json", "timeseries.csv"})
-      EXPECT_EQ(test::file_bytes(d / f), test::file_bytes(straight / f))
-          << f << " after " << advances;
-    fs::remove_all(d);
-  }
-  fs::remove_all(straight);
+  test::expect_resumes_bitwise(cs_case(), "gs_test_cs", {30, 130},
+                               {"summary.json", "timeseries.csv"});
 }
 
 }  // namespace

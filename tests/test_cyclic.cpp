@@ -107,21 +107,80 @@ TEST(Cyclic, ASmallCycleReturnsNearItsStart) {
 }
 
 TEST(Cyclic, StoppedMidCycleResumesToTheSameBits) {
-  const CaseConfig c = parse_case(cyclic_json(0.0002, 2), "cyclic.json");
-  const fs::path straight = fresh("straight");
-  ASSERT_FALSE(run(c, straight).is_null());
   // An advance ends at a row or a turn: 15 is on the first leg back, 50 in the second cycle.
-  for (const int advances : {15, 50}) {
-    const fs::path d = fresh("resumed_" + std::to_string(advances));
-    EXPECT_TRUE(run(c, d, advances).is_null());
-    ASSERT_TRUE(fs::exists(d / "checkpoint.h5"));
-    ASSERT_FALSE(run(c, d).is_null());
-    for (const char* f : {"summary.json", "timeseries.csv", "cycles.csv"})
-      EXPECT_EQ(test::file_bytes(d / f), test::file_bytes(straight / f))
-          << f << " after " << advances;
-    fs::remove_all(d);
+  test::expect_resumes_bitwise(parse_case(cyclic_json(0.0002, 2), "cyclic.json"), "gs_test_cyclic",
+                               {15, 50}, {"summary.json", "timeseries.csv", "cycles.csv"});
+}
+
+/// The same specimen, stress-controlled: cycles of tau +-amplitude, |u| at most `cap`.
+nlohmann::json stress_cyclic_json(double amplitude, int cycles, double cap) {
+  nlohmann::json j = cyclic_json(0.0002, cycles);
+  j["shear"] = {{"speed", 0.03},
+                {"cyclic_stress_amplitude", amplitude},
+                {"cycles", cycles},
+                {"displacement", cap}};
+  return j;
+}
+
+TEST(Cyclic, StressControlledTurnsAtTheFirstRowPastTheAmplitude) {
+  const double a = 60.0;  // kPa
+  const CaseConfig c = parse_case(stress_cyclic_json(1e3 * a, 4, 0.0008), "stress.json");
+  const fs::path dir = fresh("stress");
+  const nlohmann::json s = run(c, dir);
+  auto ts = test::csv_columns(dir / "timeseries.csv");
+  const std::vector<double>&u = ts["shear_disp_mm"], &tau = ts["shear_stress_kPa"];
+  ASSERT_GT(u.size(), 20u);
+  // Where u turns (a local extreme of the rows' u), tau has just passed the amplitude: the row
+  // of the turn at or past it, the row before not yet.
+  int tops = 0, bottoms = 0;
+  for (std::size_t i = 1; i + 1 < u.size(); ++i) {
+    if (u[i] > u[i - 1] && u[i] > u[i + 1]) {
+      ++tops;
+      EXPECT_GE(tau[i], a) << "u = " << u[i];
+      EXPECT_LT(tau[i - 1], a) << "u = " << u[i];
+    } else if (u[i] < u[i - 1] && u[i] < u[i + 1]) {
+      ++bottoms;
+      EXPECT_LE(tau[i], -a) << "u = " << u[i];
+      EXPECT_GT(tau[i - 1], -a) << "u = " << u[i];
+    }
   }
-  fs::remove_all(straight);
+  EXPECT_EQ(tops, 4);
+  EXPECT_EQ(bottoms, 4);
+  // Four cycles, each ending where tau is back at 0 or above on the way up, each balancing its
+  // energy within 1 %; not capped.
+  auto cy = test::csv_columns(dir / "cycles.csv");
+  ASSERT_EQ(cy["cycle"].size(), 4u);
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_GE(cy["shear_stress_end_kPa"][k], 0.0);
+    EXPECT_GE(cy["shear_stress_max_kPa"][k], a);
+    EXPECT_LE(cy["shear_stress_min_kPa"][k], -a);
+    EXPECT_LT(std::fabs(cy["energy_balance_error"][k]), 0.01);
+  }
+  EXPECT_EQ(tau.back(), cy["shear_stress_end_kPa"].back());
+  EXPECT_FALSE(s["cyclic_capped"].get<bool>());
+  EXPECT_EQ(s["cycles_done"].get<int>(), 4);
+  fs::remove_all(dir);
+}
+
+TEST(Cyclic, StressControlledBeyondTheStrengthStopsAtTheCap) {
+  // 500 kPa, far above the specimen's strength at 150 kPa: the box runs to the cap of 0.3 mm.
+  const fs::path dir = fresh("capped");
+  const nlohmann::json s = run(parse_case(stress_cyclic_json(5e5, 3, 0.0003), "cap.json"), dir);
+  EXPECT_TRUE(s["cyclic_capped"].get<bool>());
+  EXPECT_EQ(s["cycles_done"].get<int>(), 0);
+  auto ts = test::csv_columns(dir / "timeseries.csv");
+  EXPECT_GE(ts["shear_disp_mm"].back(), 0.3);
+  EXPECT_LT(ts["shear_disp_mm"].back(), 0.3 + 0.011);  // within a row of it
+  EXPECT_NE(s["stages"]["shear"]["end_condition"].get<std::string>().find("(the cap)"),
+            std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(Cyclic, StressControlledStoppedMidCycleResumesToTheSameBits) {
+  // On the first leg down, and up.
+  test::expect_resumes_bitwise(parse_case(stress_cyclic_json(6e4, 2, 0.0008), "stress.json"),
+                               "gs_test_cyclic_stress", {6, 14},
+                               {"summary.json", "timeseries.csv", "cycles.csv"});
 }
 
 TEST(Cyclic, ImpossibleCombinationsAreRefusedWithTheirPath) {
@@ -140,6 +199,15 @@ TEST(Cyclic, ImpossibleCombinationsAreRefusedWithTheirPath) {
   EXPECT_NE(error(j).find("bad.json: /shear/damping_reference"), std::string::npos) << error(j);
   j = cyclic_json(0.0002, 0);
   EXPECT_NE(error(j).find("/shear/cycles"), std::string::npos) << error(j);
+  j = cyclic_json(0.0002, 2);
+  j["shear"]["cyclic_stress_amplitude"] = 50000;
+  EXPECT_NE(error(j).find("/shear/cyclic_stress_amplitude: a cyclic shear is displacement- or "
+                          "stress-controlled"),
+            std::string::npos)
+      << error(j);
+  j = stress_cyclic_json(5e4, 2, 0.001);  // the cap reaches the 1 mm extension
+  EXPECT_NE(error(j).find("the cap on |u| of a stress-controlled cyclic shear"), std::string::npos)
+      << error(j);
   j = cyclic_json(-0.0002, 1);
   EXPECT_NE(error(j).find("/shear/cyclic_amplitude"), std::string::npos) << error(j);
 }

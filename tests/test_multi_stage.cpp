@@ -97,20 +97,9 @@ TEST(MultiStage, EachStageShearsAtItsStressAndTheLineGoesThroughTheStagePeaks) {
 }
 
 TEST(MultiStage, StoppedMidReloadOrMidStageResumesToTheSameBits) {
-  const CaseConfig c = parse_case(ms_json(), "ms.json");
-  const auto straight = test::fresh_dir("gs_test_ms_straight");
-  ASSERT_FALSE(test::run_case(c, straight).is_null());
   // The first stage has 41 advances (40 rows and its end); the reload's checks come next.
-  for (const int advances : {43, 60}) {
-    const auto d = test::fresh_dir("gs_test_ms_resumed_" + std::to_string(advances));
-    EXPECT_TRUE(test::run_case(c, d, advances).is_null());
-    ASSERT_FALSE(test::run_case(c, d).is_null());
-    for (const char* f : {"summary.json", "timeseries.csv"})
-      EXPECT_EQ(test::file_bytes(d / f), test::file_bytes(straight / f))
-          << f << " after " << advances;
-    std::filesystem::remove_all(d);
-  }
-  std::filesystem::remove_all(straight);
+  test::expect_resumes_bitwise(parse_case(ms_json(), "ms.json"), "gs_test_ms", {43, 60},
+                               {"summary.json", "timeseries.csv"});
 }
 
 TEST(MultiStage, ImpossibleCombinationsAreRefusedWithTheirPath) {
