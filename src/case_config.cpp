@@ -11,6 +11,11 @@ double consolidation_rolling(const CaseConfig& c) {
                                            : c.consolidation.rolling_friction;
 }
 
+double consolidation_friction(const CaseConfig& c) {
+  return c.consolidation.friction >= 0.0 ? c.consolidation.friction
+                                         : c.engine.contact.ball_ball.friction;
+}
+
 double shear_local_damping(const CaseConfig& c) {
   return c.shear_local_damping >= 0.0 ? c.shear_local_damping : c.engine.local_damping;
 }

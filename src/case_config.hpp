@@ -26,7 +26,10 @@ struct ConsolidationParams {
   /// Ball-ball rolling coefficient while consolidating [-]; the case's own value from the first
   /// step of shear. Ignored when rolling_from_case.
   double rolling_friction = 0.0;
-  bool rolling_from_case = false;      ///< "case": the case's ball-ball rolling coefficient
+  bool rolling_from_case = false;  ///< "case": the case's ball-ball rolling coefficient
+  /// Ball-ball friction while consolidating [-]; < 0: the case's (contact.ball_ball.friction).
+  /// The control of the specimen's density (docs/densities.md): 0 packs densest.
+  double friction = -1.0;
   double stress_tolerance = 0.01;      ///< |sigma / sigma_target - 1| to end the stage [-]
   double equilibrium_ratio = 1e-3;     ///< unbalanced-force ratio to end the stage [-]
   std::int64_t check_interval = 1000;  ///< steps between checks
@@ -126,6 +129,8 @@ struct CaseConfig {
 double lateral_stress_target(const CaseConfig& c);
 /// The ball-ball rolling coefficient while consolidating [-].
 double consolidation_rolling(const CaseConfig& c);
+/// The ball-ball friction coefficient while consolidating [-].
+double consolidation_friction(const CaseConfig& c);
 
 CaseConfig load_case(const std::string& path);
 /// `doc` is the case object; `file` names it in messages and anchors relative paths.

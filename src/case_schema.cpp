@@ -458,6 +458,16 @@ void add_consolidation_and_servo_keys(std::vector<CaseKey>& t) {
       read_consolidation_rolling);
   rolling.bound = K::non_negative;  // its reader's check
   t.push_back(std::move(rolling));
+  t.push_back(written_when(
+      simple("consolidation/friction", KeyKind::number, K::non_negative, consolidation,
+             "the ball-ball friction while consolidating (default: the case's; docs/densities.md) "
+             "[-]",
+             {[](const CaseConfig& c) { return nlohmann::json(consolidation_friction(c)); },
+              [](CaseConfig& c, const nlohmann::json& v) {
+                c.consolidation.friction = v.get<double>();
+              }}),
+      [](const CaseConfig& c) { return c.consolidation.friction >= 0.0; },
+      "the case's `contact.ball_ball.friction`"));
   t.push_back(simple("consolidation/stress_tolerance", KeyKind::number, K::positive, consolidation,
                      "abs(sigma / sigma_target - 1) that ends the stage [-]",
                      member<&CaseConfig::consolidation, &C::stress_tolerance>()));

@@ -401,7 +401,9 @@ class ConsolidateStage final : public Stage {
     run.sim->set_time_step(c_.timestep_safety * run.sim->critical_time_step());
   }
   void enter(CaseRun& run) override {
-    run.sim->set_contact_model(with_rolling(c_, consolidation_rolling(c_)));
+    ContactModel m = with_rolling(c_, consolidation_rolling(c_));
+    m.ball_ball.friction = consolidation_friction(c_);
+    run.sim->set_contact_model(m);
     run.sim->clear_controllers();
     control_.enter(run.sim->walls());
     run.sim->add_controller(control_);
@@ -470,6 +472,7 @@ class ConsolidateStage final : public Stage {
         {"coordination", z.z},
         {"coordination_mech", z.z_mech},
         {"timestep_summed_stiffness_s", summed_stiffness_timestep(sim, c_.engine.contact)}};
+    if (k.friction >= 0.0) run.records["consolidate"]["friction"] = k.friction;
     run.records["consolidated"] = write_field_measurements(run, c_, "consolidated");
     // The attributes of every snapshot of a case (those of the shear's first row: u = 0).
     snapshot(run, "consolidated",
@@ -1348,8 +1351,8 @@ const StageInfo* find_stage_info(std::string_view name) {
   return nullptr;
 }
 
-std::unique_ptr<Simulation> consolidated_specimen(const CaseConfig& c, const std::string& cache_dir,
-                                                  bool progress) {
+ConfinedSpecimen confined_specimen(const CaseConfig& c, const std::string& cache_dir,
+                                   bool progress) {
   StageList stages;  // the stages that make the shared specimen (prepare, consolidate)
   for (const StageInfo& info : direct_shear_stage_table())
     if (info.forms_specimen) stages.push_back(info.make(c));
@@ -1359,7 +1362,12 @@ std::unique_ptr<Simulation> consolidated_specimen(const CaseConfig& c, const std
   o.progress = progress;
   o.cache_dir = cache_dir;
   run_stages(stages, run, o);
-  return std::move(run.sim);
+  return {std::move(run.sim), std::move(run.records)};
+}
+
+std::unique_ptr<Simulation> consolidated_specimen(const CaseConfig& c, const std::string& cache_dir,
+                                                  bool progress) {
+  return confined_specimen(c, cache_dir, progress).sim;
 }
 
 namespace {

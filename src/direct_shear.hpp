@@ -112,4 +112,13 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt);
 std::unique_ptr<Simulation> consolidated_specimen(const CaseConfig& c, const std::string& cache_dir,
                                                   bool progress);
 
+/// The same with the stages' records (summary.json's stages.prepare and stages.consolidate: the
+/// porosity and coordination after confinement, ...), for `dem densities`.
+struct ConfinedSpecimen {
+  std::unique_ptr<Simulation> sim;
+  nlohmann::json records;  ///< stage name -> record
+};
+ConfinedSpecimen confined_specimen(const CaseConfig& c, const std::string& cache_dir,
+                                   bool progress);
+
 }  // namespace gs

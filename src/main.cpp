@@ -16,6 +16,7 @@
 #include "calibration.hpp"
 #include "case_config.hpp"
 #include "case_lock.hpp"
+#include "densities.hpp"
 #include "direct_shear.hpp"
 #include "input_bounds.hpp"
 #include "json_input.hpp"
@@ -167,6 +168,8 @@ struct Commands {
   bool slurm = false;  ///< `study submit --slurm`: required, the only scheduler there is
   gs::CalibrateOptions cal;
   CLI::App* calibrate = nullptr;
+  gs::DensitiesOptions dens;
+  CLI::App* densities = nullptr;
   gs::BenchOptions bench;
   bool no_append = false;  ///< `bench --no-append`: an older spelling of the default
   CLI::App* bench_cmd = nullptr;
@@ -311,6 +314,31 @@ void add_calibrate(CLI::App& app, Commands& cmd) {
   cmd.calibrate = ca;
 }
 
+/// `dem densities`: the limit densities of a case's gradation.
+void add_densities(CLI::App& app, Commands& cmd) {
+  gs::DensitiesOptions& d = cmd.dens;
+  auto* c = app.add_subcommand(
+      "densities",
+      "The densest and loosest porosity (e_min, e_max) of a case's gradation under its normal "
+      "stress, over seeds, for relative densities (docs/densities.md)");
+  c->add_option("case", d.case_file, "Case file (JSON): its gradation, box and protocol")
+      ->required()
+      ->check(CLI::ExistingFile);
+  c->add_option("--out", d.out, "Folder of densities.csv and densities_summary.csv")->required();
+  c->add_option("--seeds", d.seeds, "Seeds 1..N of each procedure (default 5)")
+      ->check(integer_at_least(2));
+  c->add_option("--loose-porosity", d.loose_porosity,
+                "Porosity the specimens are generated at, looser than any packing (default 0.30)");
+  c->add_option("--dense-friction", d.dense_friction,
+                "Ball-ball friction of the densest procedure (default 0)");
+  c->add_option("--loose-friction", d.loose_friction,
+                "Ball-ball friction of the loosest procedure (default 1)");
+  c->add_option("--cache", d.cache_dir, "Stage cache folder (confined specimens kept for reuse)");
+  c->add_flag("--quiet", d.quiet, "No progress");
+  add_limits(c, cmd.limits);
+  cmd.densities = c;
+}
+
 /// `dem bench`: the engine's standard workload, timed.
 void add_bench(CLI::App& app, Commands& cmd) {
   gs::BenchOptions& bench = cmd.bench;
@@ -378,6 +406,10 @@ int dispatch(Commands& cmd, const std::string& cmdline, const char* argv0) {
     cal.max_steps = cmd.study.max_steps;
     return gs::calibrate_command(cal);
   }
+  if (*cmd.densities) {
+    cmd.dens.command_line = cmdline;
+    return gs::densities_command(cmd.dens);
+  }
   if (*cmd.bench_cmd) {
     cmd.bench.command_line = cmdline;
     return gs::run_bench(cmd.bench);
@@ -400,6 +432,7 @@ int main(int argc, char** argv) {
   add_run(app, cmd);
   add_study(app, cmd);
   add_calibrate(app, cmd);
+  add_densities(app, cmd);
   add_bench(app, cmd);
 
   // Without arguments: what there is to run (the help), exit code 2 as for any usage error.

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -69,7 +71,15 @@ inline void expect_resumes_bitwise(const CaseConfig& c, const std::string& tag,
   std::filesystem::remove_all(straight);
 }
 
-/// A numeric CSV file's columns by their header's names (empty if it cannot be read).
+/// A CSV cell as a number; NaN for text ("densest", "true") and empty cells.
+inline double number_or_nan(const std::string& cell) {
+  char* end = nullptr;
+  const double v = std::strtod(cell.c_str(), &end);
+  return end != cell.c_str() && *end == '\0' ? v : std::nan("");
+}
+
+/// A CSV file's columns by their header's names, as numbers (NaN where a cell is not one; empty
+/// if the file cannot be read).
 inline std::map<std::string, std::vector<double>> csv_columns(const std::filesystem::path& p) {
   std::ifstream in(p);
   std::string line;
@@ -82,7 +92,7 @@ inline std::map<std::string, std::vector<double>> csv_columns(const std::filesys
     std::stringstream ss(line);
     std::size_t k = 0;
     for (std::string cell; std::getline(ss, cell, ',') && k < names.size(); ++k)
-      cols[names[k]].push_back(std::stod(cell));
+      cols[names[k]].push_back(number_or_nan(cell));
   }
   return cols;
 }

@@ -330,6 +330,7 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"box.upper_wall_extra", ""},
       {"consolidation.check_interval", ""},
       {"consolidation.consecutive_checks", ""},
+      {"consolidation.friction", ""},  // added with the key (limit densities)
       {"consolidation.equilibrium_ratio", ""},
       {"consolidation.lateral", ""},
       {"consolidation.lateral_stress", "Pa"},
