@@ -20,7 +20,7 @@ each), it also puts the claim verdicts of both side by side (the "Verdicts at a 
 
 Usage: /usr/bin/python3 scripts/setting_compare.py REFERENCE_DIR CANDIDATE_DIR
            [--metrics M1,M2,...] [--margin 0.5] [--reference-report FILE]
-           [--candidate-report FILE] [--csv FILE] [--markdown FILE]
+           [--candidate-report FILE] [--sample NAME] [--csv FILE] [--markdown FILE]
 Exit code 2 on bad input (a folder without results, no cell in common, an unreadable report).
 """
 import argparse
@@ -48,15 +48,17 @@ DEFAULT_METRICS = [
     "fabric_anisotropy", "porosity_consolidated"]
 
 
-def read_cells(path, metrics):
-    """One row per done case: sample, rolling_friction, seed and the metrics."""
+def read_cells(path, metrics, sample=None):
+    """One row per done case: sample, rolling_friction, seed and the metrics. `sample` names the
+    sample of a folder whose matrix has none (a study of one sample, committed without its
+    summaries' sample field)."""
     res = R.Results(path)
     rows = []
     for _, c in res.cases.iterrows():
         s = res.summary(c.case)
         if s is None:
             continue
-        row = {"sample": c["sample"] if res.has("sample") else s.get("sample"),
+        row = {"sample": c["sample"] if res.has("sample") else (s.get("sample") or sample),
                "rolling_friction": float(c["rolling_friction"]) if res.has("rolling_friction")
                else float(s.get("rolling_friction")),
                "seed": int(c["seed"])}
@@ -199,6 +201,7 @@ def main(argv=None):
                     help="equivalence margin in pooled sds (0.5)")
     ap.add_argument("--reference-report", help="the reference's REPORT.md")
     ap.add_argument("--candidate-report", help="the candidate's REPORT.md")
+    ap.add_argument("--sample", help="the sample of a folder whose cases do not name theirs")
     ap.add_argument("--csv", help="writes the cell x metric table here")
     ap.add_argument("--markdown", help="writes the tables as Markdown here")
     a = ap.parse_args(argv)
@@ -207,8 +210,8 @@ def main(argv=None):
         return 2
     metrics = [m for m in a.metrics.split(",") if m]
     try:
-        table = compare(read_cells(a.reference, metrics), read_cells(a.candidate, metrics),
-                        metrics, a.margin)
+        table = compare(read_cells(a.reference, metrics, a.sample),
+                        read_cells(a.candidate, metrics, a.sample), metrics, a.margin)
         verdicts = None
         if a.reference_report or a.candidate_report:
             if not (a.reference_report and a.candidate_report):

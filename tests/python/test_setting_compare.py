@@ -110,3 +110,14 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert sc.main([str(ref), str(ref), "--metrics", "peak", "--reference-report",
                     str(tmp_path / "r.md"), "--candidate-report", str(tmp_path / "r.md")]) == 2
     assert "Verdicts at a glance" in capsys.readouterr().err
+
+
+def test_a_folder_without_sample_names_takes_the_given_one(tmp_path):
+    ref = folder(tmp_path, "ref", {("sample3", 0.0): {"peak": [1.0, 2.0, 3.0]}})
+    d = tmp_path / "one"
+    d.mkdir()
+    pd.DataFrame({"case": ["mur0", "mur0-rep2"], "rolling_friction": [0.0, 0.0],
+                  "replicate": [1, 2], "seed": [1, 2], "peak": [2.0, 3.0]}).to_csv(
+        d / "summary.csv", index=False)
+    assert sc.main([str(ref), str(d), "--metrics", "peak"]) == 2  # no cell in common
+    assert sc.main([str(ref), str(d), "--metrics", "peak", "--sample", "sample3"]) == 0
