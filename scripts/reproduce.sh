@@ -62,6 +62,7 @@ if [ "$update" -eq 1 ]; then
   mkdir -p "$keep/figures" "$keep/timeseries"
   shopt -s nullglob  # pivots only with two dimensions or more, envelope.csv with normal stresses
   cp "$results"/summary.csv "$results"/cells.csv "$results"/pivot_*.csv "$results"/envelope*.csv \
+    "$results"/multi_stage_envelope*.csv \
     "$results/REPORT.md" "$keep/"
   cp "$results"/figures/*.png "$results"/figures/*.pdf "$keep/figures/"
   for f in "$results"/timeseries/*.csv; do
