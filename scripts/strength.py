@@ -183,12 +183,14 @@ def critical_state_lines(env, pts):
         return []
     out = ["", "The residual envelopes are **critical-state** envelopes (phi_cs): the shears ran "
            "until tau / sigma_n and the volume were steady over a window (docs/critical-state.md), "
-           "and each fit is over the cases that reached it; the others ended at the cap and are "
-           "left out of it:", "", "| group | reached the critical state | did not (at the cap) |",
+           "and each fit is over the cases that reached it; the others ended at the cap, are "
+           "questionable and left out of it:", "", "| group | reached the critical state | did not (at the cap) |",
            "|---|---|---|"]
     for _, r in env.iterrows():
         missed = []
-        if pts is not None and "critical_state_reached" in pts.columns:
+        if "critical_state_missed" in env.columns and isinstance(r["critical_state_missed"], str):
+            missed = [c for c in r["critical_state_missed"].split(";") if c]
+        elif pts is not None and "critical_state_reached" in pts.columns:
             g = pts[pts.group == r["group"]]
             missed = [str(c) for c, v in zip(g["case"], g["critical_state_reached"])
                       if str(v).lower() == "false"]

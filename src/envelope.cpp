@@ -221,7 +221,9 @@ std::map<std::string, nlohmann::json> done_summaries(const Study& s, const fs::p
 
 std::vector<Envelope> study_envelopes(const Study& s,
                                       const std::map<std::string, nlohmann::json>& summaries,
-                                      const fs::path& dir) {
+                                      const fs::path& dir,
+                                      const std::map<std::string, nlohmann::json>* counted) {
+  if (counted == nullptr) counted = &summaries;
   std::vector<Envelope> out;
   const int k = normal_stress_dimension(s);
   if (k < 0) return out;
@@ -251,6 +253,18 @@ std::vector<Envelope> study_envelopes(const Study& s,
     }
     Envelope& e = out[it->second];
     ++e.cases;
+    // The critical-state counts, over every done case (a shear at the cap is questionable, and
+    // left out of the fits, but counted here).
+    if (const auto all = counted->find(c.id); all != counted->end()) {
+      const auto reached = all->second.find("critical_state_reached");
+      if (reached != all->second.end() && reached->is_boolean()) {
+        ++e.critical_state_cases;
+        if (reached->get<bool>())
+          ++e.critical_state_reached;
+        else
+          e.critical_state_missed.push_back(c.id);
+      }
+    }
     const auto sum = summaries.find(c.id);
     if (sum == summaries.end()) continue;
     EnvelopePoint p;
@@ -263,11 +277,8 @@ std::vector<Envelope> study_envelopes(const Study& s,
     p.secant_peak_deg = kDeg * std::atan(p.peak_kPa / p.sigma_kPa);
     p.dilatancy = peak_dilatancy_of_file(dir / c.id / "timeseries.csv");
     const auto reached = sum->second.find("critical_state_reached");
-    if (reached != sum->second.end() && reached->is_boolean()) {
+    if (reached != sum->second.end() && reached->is_boolean())
       p.critical_state = reached->get<bool>();
-      ++e.critical_state_cases;
-      if (*p.critical_state) ++e.critical_state_reached;
-    }
     e.points.push_back(std::move(p));
   }
   for (Envelope& e : out) {
@@ -323,7 +334,7 @@ std::string envelope_csv(const Study& s, const std::vector<Envelope>& envelopes)
   for (double sg : stresses)
     t += mi_cols(fmt::format("phi_secant_peak_deg_sn{}kPa", stress_text(sg)));
   for (double sg : stresses) t += mi_cols(fmt::format("psi_peak_deg_sn{}kPa", stress_text(sg)));
-  t += ",critical_state_cases,critical_state_reached\n";
+  t += ",critical_state_cases,critical_state_reached,critical_state_missed\n";
   const auto mi = [](const MeanInterval& r) {
     return fmt::format(",{},{},{},{},{}", csv_number(r.mean), csv_number(r.sd), r.n,
                        csv_number(r.low), csv_number(r.high));
@@ -349,7 +360,8 @@ std::string envelope_csv(const Study& s, const std::vector<Envelope>& envelopes)
     t += mi(e.psi_all);
     for (const auto& r : e.secant_peak) t += mi(r);
     for (const auto& r : e.psi) t += mi(r);
-    t += fmt::format(",{},{}\n", e.critical_state_cases, e.critical_state_reached);
+    t += fmt::format(",{},{},{}\n", e.critical_state_cases, e.critical_state_reached,
+                     fmt::join(e.critical_state_missed, ";"));
   }
   return t;
 }

@@ -118,11 +118,12 @@ struct Envelope {
   /// The residual fit: over every point, or, when the group's cases shear to the critical state,
   /// over those that reached it (phi_cs; docs/critical-state.md).
   MohrCoulomb peak, residual;
-  std::size_t critical_state_cases = 0;    ///< points that sheared to the critical state
-  std::size_t critical_state_reached = 0;  ///< of them, those where the steady state held
-  std::vector<MeanInterval> secant_peak;   ///< atan(peak / sigma_n) per normal stress [deg]
-  std::vector<MeanInterval> psi;           ///< peak dilatancy angle per normal stress [deg]
-  MeanInterval psi_all;                    ///< over every case of the group [deg]
+  std::size_t critical_state_cases = 0;            ///< points that sheared to the critical state
+  std::size_t critical_state_reached = 0;          ///< of them, those where the steady state held
+  std::vector<std::string> critical_state_missed;  ///< the ids of those that ran to the cap
+  std::vector<MeanInterval> secant_peak;           ///< atan(peak / sigma_n) per normal stress [deg]
+  std::vector<MeanInterval> psi;                   ///< peak dilatancy angle per normal stress [deg]
+  MeanInterval psi_all;                            ///< over every case of the group [deg]
 };
 
 /// The index of the study's normal_stress dimension, or -1.
@@ -137,9 +138,12 @@ std::map<std::string, nlohmann::json> done_summaries(const Study& s,
 
 /// The envelope of every combination of the other dimensions, in matrix order. `summaries`: the
 /// done cases' summary.json by case id; the time series are read from dir/<case>/timeseries.csv.
-std::vector<Envelope> study_envelopes(const Study& s,
-                                      const std::map<std::string, nlohmann::json>& summaries,
-                                      const std::filesystem::path& dir);
+/// `counted`: the summaries the critical-state counts are taken over (all done cases, the
+/// questionable ones included, where `summaries` are those that make the fits); null: the same.
+std::vector<Envelope> study_envelopes(
+    const Study& s, const std::map<std::string, nlohmann::json>& summaries,
+    const std::filesystem::path& dir,
+    const std::map<std::string, nlohmann::json>* counted = nullptr);
 
 /// envelope.csv (a row per group) and envelope_points.csv (a row per case), see
 /// docs/study-format.md.

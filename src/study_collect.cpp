@@ -251,7 +251,7 @@ std::size_t write_envelopes(const Study& s, const fs::path& dir,
   std::map<std::string, nlohmann::json> judged;  // the cases the cells are made of
   for (const auto& [id, sum] : summaries)
     if (s.keep_questionable || !sum.value("questionable", false)) judged[id] = sum;
-  const std::vector<Envelope> env = study_envelopes(s, judged, dir);
+  const std::vector<Envelope> env = study_envelopes(s, judged, dir, &summaries);
   write_file_atomic((dir / "envelope.csv").string(), envelope_csv(s, env));
   write_file_atomic((dir / "envelope_points.csv").string(), envelope_points_csv(s, env));
   for (const auto& e : env)

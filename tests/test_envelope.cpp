@@ -361,6 +361,7 @@ TEST(EnvelopeCollect, TheCriticalStateEnvelopeFitsTheCasesThatReachedIt) {
   EXPECT_EQ(a["#fields"], a["#header"]);
   EXPECT_EQ(a["critical_state_cases"], "6");
   EXPECT_EQ(a["critical_state_reached"], "5");
+  EXPECT_EQ(a["critical_state_missed"], "coarse-mur0-sn100000-rep2");
   const HandLine h = hand_line({50, 50, 100, 200, 200}, {30, 31, 55, 101, 104});
   EXPECT_EQ(a["residual_n"], "5");
   EXPECT_NEAR(num(a["residual_phi_deg"]), kDeg * std::atan(h.b), 1e-9);

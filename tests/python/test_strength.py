@@ -31,3 +31,12 @@ def test_no_lines_for_shears_to_a_displacement():
     assert strength.critical_state_lines(env, None) == []
     # envelope.csv of a build before the columns.
     assert strength.critical_state_lines(pd.DataFrame({"group": ["g"]}), None) == []
+
+
+def test_the_missed_column_names_questionable_cases_left_out_of_the_points():
+    # A shear at the cap is questionable: not in envelope_points.csv, named in envelope.csv.
+    env = pd.DataFrame({"group": ["coarse-mur0"], "critical_state_cases": [3],
+                        "critical_state_reached": [2], "critical_state_missed": ["x-rep3"]})
+    pts = pd.DataFrame({"group": ["coarse-mur0"] * 2, "case": ["x", "x-rep2"],
+                        "critical_state_reached": [True, True]})
+    assert "| coarse-mur0 | 2 of 3 | x-rep3 |" in strength.critical_state_lines(env, pts)
