@@ -24,6 +24,7 @@
 #include "shear_box.hpp"
 #include "snapshot.hpp"
 #include "specimen.hpp"
+#include "statistics.hpp"
 #include "threads.hpp"
 #include "trigger.hpp"
 #include "version.hpp"
@@ -1042,19 +1043,12 @@ class ShearStage final : public Stage {
   }
   /// The least-squares slope against u of column `k` of the window's rows.
   double window_slope(int k) const {
-    double su = 0, sv = 0;
+    std::vector<double> u, v;
     for (const auto& r : window_rows_) {
-      su += r[0];
-      sv += r[k];
+      u.push_back(r[0]);
+      v.push_back(r[k]);
     }
-    const double n = static_cast<double>(window_rows_.size());
-    const double mu = su / n, mv = sv / n;
-    double suu = 0, suv = 0;
-    for (const auto& r : window_rows_) {
-      suu += (r[0] - mu) * (r[0] - mu);
-      suv += (r[0] - mu) * (r[k] - mv);
-    }
-    return suu > 0.0 ? suv / suu : 0.0;
+    return least_squares_line(u, v).slope;
   }
   /// The mean of column `k` of the window's rows (NaN: none).
   double window_mean(int k) const {
@@ -1451,17 +1445,11 @@ void add_multi_stage_results(nlohmann::json& summary, const CaseConfig& c,
     y.push_back(1e-3 * r[1]);
   }
   summary["multi_stage"] = rows;
-  const double n = static_cast<double>(x.size());
-  double mx = 0, my = 0, sxx = 0, sxy = 0;
-  for (std::size_t k = 0; k < x.size(); ++k) mx += x[k] / n, my += y[k] / n;
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    sxx += (x[k] - mx) * (x[k] - mx);
-    sxy += (x[k] - mx) * (y[k] - my);
-  }
-  const bool fit = x.size() >= 2 && sxx > 0.0;
+  const Line line = least_squares_line(x, y);
+  const bool fit = x.size() >= 2 && x.front() != x.back();
   summary["multi_stage_phi_deg"] =
-      fit ? nlohmann::json(std::atan(sxy / sxx) * 180.0 / std::numbers::pi) : nullptr;
-  summary["multi_stage_c_kPa"] = fit ? nlohmann::json(my - sxy / sxx * mx) : nullptr;
+      fit ? nlohmann::json(std::atan(line.slope) * 180.0 / std::numbers::pi) : nullptr;
+  summary["multi_stage_c_kPa"] = fit ? nlohmann::json(line.intercept) : nullptr;
 }
 
 /// summary.json's keys of the other test types than the paper's drained, monotonic shear:

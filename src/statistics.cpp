@@ -115,4 +115,21 @@ MeanInterval mean_interval(const std::vector<double>& x, double confidence) {
   return r;
 }
 
+Line least_squares_line(const std::vector<double>& x, const std::vector<double>& y) {
+  double sx = 0, sy = 0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sx += x[k];
+    sy += y[k];
+  }
+  const double n = static_cast<double>(x.size());
+  const double mx = sx / n, my = sy / n;
+  double sxx = 0, sxy = 0;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    sxx += (x[k] - mx) * (x[k] - mx);
+    sxy += (x[k] - mx) * (y[k] - my);
+  }
+  const double slope = sxx > 0.0 ? sxy / sxx : 0.0;
+  return {slope, my - slope * mx};
+}
+
 }  // namespace gs

@@ -44,6 +44,13 @@ struct MeanInterval {
   double high = 0;        ///< mean + half_width (NaN for n < 2)
 };
 
+/// The least-squares line y = intercept + slope x through the points (slope 0 when the x do not
+/// vary; both NaN without points).
+struct Line {
+  double slope = 0, intercept = 0;
+};
+Line least_squares_line(const std::vector<double>& x, const std::vector<double>& y);
+
 /// Mean, sd and interval of `x` at `confidence` (0.95: the 95 % interval).
 MeanInterval mean_interval(const std::vector<double>& x, double confidence = 0.95);
 
