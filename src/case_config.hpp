@@ -82,6 +82,35 @@ struct CyclicParams {
   bool any() const { return amplitude > 0.0 || stress_amplitude > 0.0; }
 };
 
+/// The specimen's density after confinement as the target of its preparation (docs/densities.md):
+/// the ball-ball friction during both the generation and the confinement (preparation.friction and
+/// consolidation.friction) is searched per seed in [0, 1] until the porosity after confinement is
+/// within `tolerance` of the target; the limits (sample.void_ratio_limits, from `dem densities`)
+/// give a relative density its porosity and bound what a target may ask.
+struct DensityTarget {
+  double porosity = -1.0;          ///< after confinement [-]; < 0: none
+  double relative_density = -1.0;  ///< Dr after confinement [-]; < 0: none
+  double tolerance = 0.001;        ///< |porosity reached - the target's| [-]
+  int max_confinements = 10;       ///< the search's most confinements per seed [-]
+  double e_min = -1.0;             ///< the gradation's densest void ratio [-]; < 0: not known
+  double e_max = -1.0;             ///< its loosest [-]
+  bool any() const { return porosity >= 0.0 || relative_density >= 0.0; }
+  bool has_limits() const { return e_min > 0.0 && e_max > e_min; }
+};
+
+/// The porosity a case with a target after confinement generates its specimens at unless its
+/// sample gives one: looser than any packing, as `dem densities` (its ends are the limits).
+inline constexpr double kTargetGenerationPorosity = 0.30;
+
+/// Porosity n = e / (1 + e) of a void ratio e.
+inline double porosity_of_void_ratio(double e) {
+  return e / (1.0 + e);
+}
+/// The relative density Dr = (e_max - e) / (e_max - e_min) of a porosity n [-].
+double relative_density_of(const DensityTarget& t, double porosity);
+/// The porosity after confinement a target asks for [-] (a relative density through the limits).
+double target_porosity(const DensityTarget& t);
+
 struct OutputParams {
   double interval = 1e-5;  ///< shear displacement between time-series rows [m]
   /// Shear displacement between the snapshots of the series (snapshots/, snapshots.xdmf) [m];
@@ -116,9 +145,10 @@ struct CaseConfig {
   /// once per value [Pa]. Empty: one stage (the paper's test).
   std::vector<double> reload_stresses;
   ConsolidationParams consolidation{};
-  double servo_gain = 0.8;          ///< alpha_s of the platen [-]
-  double servo_max_speed = 0.05;    ///< platen speed cap [m/s]
-  double lateral_gain = 0.8;        ///< alpha_s of the side walls (servo confinement) [-]
+  DensityTarget target{};         ///< the density after confinement instead of preparation.friction
+  double servo_gain = 0.8;        ///< alpha_s of the platen [-]
+  double servo_max_speed = 0.05;  ///< platen speed cap [m/s]
+  double lateral_gain = 0.8;      ///< alpha_s of the side walls (servo confinement) [-]
   double lateral_max_speed = 0.05;  ///< side wall speed cap [m/s]
   double timestep_safety = 0.45;    ///< dt = safety * critical step [-] (docs/timestep.md)
   double max_particle_speed = 1.0;  ///< any faster particle means an unphysical state [m/s]

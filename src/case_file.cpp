@@ -89,6 +89,39 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
   }
 }
 
+/// The checks of a target after confinement (docs/densities.md) and its generation porosity: the
+/// sample's porosity if given, else kTargetGenerationPorosity.
+void check_density_target(JsonNode& root, CaseConfig& c) {
+  DensityTarget& t = c.target;
+  if (!t.any()) return;
+  const bool by_dr = t.relative_density >= 0.0;
+  auto key = [&](const char* name) { return root.child("preparation").child(name); };
+  const char* name = by_dr ? "target_relative_density" : "target_porosity";
+  if (by_dr && t.porosity >= 0.0)
+    key(name).fail("give target_porosity or target_relative_density, not both");
+  if (by_dr && t.relative_density > 1.0)
+    key(name).fail(fmt::format("must be in [0, 1] (got {})", t.relative_density));
+  if (!t.has_limits())
+    key(name).fail(
+        "needs sample.void_ratio_limits ([e_min, e_max], or the gradation's table from `dem "
+        "densities`), the range a target can reach");
+  if (root.child("preparation").has("friction"))
+    key("friction")
+        .fail(fmt::format("the target after confinement (preparation.{}) sets it", name));
+  if (root.has("consolidation") && root.child("consolidation").has("friction"))
+    root.child("consolidation")
+        .child("friction")
+        .fail(fmt::format("the target after confinement (preparation.{}) sets it", name));
+  const double lo = porosity_of_void_ratio(t.e_min), hi = porosity_of_void_ratio(t.e_max);
+  const double n = target_porosity(t);
+  if (n < lo || n > hi)
+    key(name).fail(fmt::format(
+        "porosity {:.4f} after confinement is out of the gradation's reach: {:.4f} to {:.4f} "
+        "(e_min {:.4f}, e_max {:.4f}: sample.void_ratio_limits)",
+        n, lo, hi, t.e_min, t.e_max));
+  if (!root.child("sample").has("porosity")) c.specimen.porosity = kTargetGenerationPorosity;
+}
+
 }  // namespace
 
 CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const std::string& path) {
@@ -116,6 +149,7 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
       read_case_key(k, *node, c);
   }
   close_group(root, group, node, c);
+  check_density_target(root, c);
   c.specimen.timestep_safety = c.timestep_safety;
   root.finish();
   check_case_bounds(c, file, path);  // the work it implies, before any is done

@@ -171,6 +171,77 @@ void read_gradation(JsonNode& s, CaseConfig& c) {
   if (c.specimen.gradation.diameter_mm.empty()) s.fail("give gradation_mm or library + name");
 }
 
+/// The densest and loosest void ratios of a `dem densities` table (densities_summary.csv, or the
+/// folder holding it): its rows "densest" and "loosest", column void_ratio_mean. Throws
+/// InputError naming the file.
+std::pair<double, double> read_limits_table(std::filesystem::path file) {
+  if (std::filesystem::is_directory(file) || file.extension() != ".csv")
+    file /= "densities_summary.csv";
+  const std::string text = read_input_file(file.string(), "a table");
+  std::vector<std::vector<std::string>> rows;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    std::vector<std::string> cells;
+    std::string line = text.substr(start, end - start);
+    for (std::size_t p = 0;;) {
+      const std::size_t q = line.find(',', p);
+      cells.push_back(line.substr(p, q == std::string::npos ? std::string::npos : q - p));
+      if (q == std::string::npos) break;
+      p = q + 1;
+    }
+    if (!line.empty()) rows.push_back(std::move(cells));
+    start = end + 1;
+  }
+  auto column = [&](const std::string& name) -> std::size_t {
+    if (!rows.empty())
+      for (std::size_t k = 0; k < rows[0].size(); ++k)
+        if (rows[0][k] == name) return k;
+    throw InputError(
+        fmt::format("{}: no column {} (expected a `dem densities` table, "
+                    "densities_summary.csv)",
+                    file.string(), name));
+  };
+  const std::size_t proc = column("procedure"), e = column("void_ratio_mean");
+  double value[2] = {-1.0, -1.0};
+  for (std::size_t r = 1; r < rows.size(); ++r)
+    for (int k = 0; k < 2; ++k)
+      if (rows[r].size() > std::max(proc, e) && rows[r][proc] == (k == 0 ? "densest" : "loosest"))
+        value[k] = std::strtod(rows[r][e].c_str(), nullptr);
+  if (!(value[0] > 0.0 && value[1] > value[0]))
+    throw InputError(
+        fmt::format("{}: expected rows densest and loosest with void_ratio_mean "
+                    "0 < e_min < e_max",
+                    file.string()));
+  return {value[0], value[1]};
+}
+
+/// sample.void_ratio_limits: [e_min, e_max], or a `dem densities` table (its file or folder,
+/// relative to the case's folder) to read them from.
+void read_void_ratio_limits(JsonNode& s, CaseConfig& c) {
+  if (!s.has("void_ratio_limits")) return;
+  JsonNode v = s.child("void_ratio_limits");
+  if (v.is_string()) {
+    std::filesystem::path f = v.as_string();
+    if (f.is_relative()) f = std::filesystem::path(s.file()).parent_path() / f;
+    try {
+      std::tie(c.target.e_min, c.target.e_max) = read_limits_table(f);
+    } catch (const InputError& e) {
+      v.fail(e.what());
+    }
+    return;
+  }
+  if (!v.is_array() || v.size() != 2)
+    v.fail(
+        "expected [e_min, e_max] or the path of a `dem densities` table "
+        "(densities_summary.csv)");
+  c.target.e_min = v.at(0).as_number();
+  c.target.e_max = v.at(1).as_number();
+  if (!(c.target.e_min > 0.0 && c.target.e_max > c.target.e_min && std::isfinite(c.target.e_max)))
+    v.fail(fmt::format("must be 0 < e_min < e_max (got [{}, {}])", c.target.e_min, c.target.e_max));
+}
+
 /// shear.reload_stresses: the normal stresses of the later stages of a multi-stage test, each a
 /// number > 0 [Pa] (docs/multi-stage.md).
 void read_reload_stresses(JsonNode& shear, CaseConfig& c) {
@@ -279,6 +350,20 @@ void add_sample_keys(std::vector<CaseKey>& t) {
   t.push_back(simple("sample/seed", KeyKind::integer, K::non_negative_integer, specimen,
                      "seed of the diameters' draw and the placement [-]",
                      member<&CaseConfig::specimen, &SpecimenParams::seed>()));
+  // Used by a relative density (preparation.target_relative_density) and reported as the
+  // relative density at the start of shear; no trajectory depends on it (a target's frictions
+  // enter the stage cache keys themselves).
+  t.push_back(written_when(
+      special(
+          "sample/void_ratio_limits", identity, "",
+          "[e_min, e_max] of the gradation, or the path of its `dem densities` table "
+          "(densities_summary.csv; relative to the case's folder) [-]",
+          [](const CaseConfig& c) {
+            return c.target.has_limits() ? nlohmann::json::array({c.target.e_min, c.target.e_max})
+                                         : nlohmann::json();
+          },
+          read_void_ratio_limits),
+      [](const CaseConfig& c) { return c.target.has_limits(); }, "none"));
   t.push_back(with_default_text(
       special("sample/description", identity, "", "free text [-]", nullptr, accept_description),
       "none"));
@@ -414,9 +499,37 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
       [](const CaseConfig& c) { return nlohmann::json(c.reload_stresses); }, read_reload_stresses);
   t.push_back(written_when(
       std::move(reload), [](const CaseConfig& c) { return !c.reload_stresses.empty(); }, "none"));
-  t.push_back(simple("preparation/friction", KeyKind::number, K::non_negative, specimen,
-                     "ball-ball friction while the specimen is made [-]",
-                     member<&CaseConfig::specimen, &S::preparation_friction>()));
+  // With a target after confinement the search sets it (not written, and refused if given).
+  t.push_back(written_when(
+      simple("preparation/friction", KeyKind::number, K::non_negative, specimen,
+             "ball-ball friction while the specimen is made [-]",
+             member<&CaseConfig::specimen, &S::preparation_friction>()),
+      [](const CaseConfig& c) { return !c.target.any(); }, "0.1; with a target: the search's"));
+  // The target after confinement decides preparation.friction and consolidation.friction by a
+  // search (docs/densities.md); those enter the stage cache keys, so these keys do not.
+  const auto target = [](const CaseConfig& c) { return c.target.any(); };
+  t.push_back(written_when(
+      simple("preparation/target_porosity", KeyKind::number, K::open_fraction, identity,
+             "the porosity after confinement the preparation's friction is searched for "
+             "(docs/densities.md) [-]",
+             member<&CaseConfig::target, &DensityTarget::porosity>()),
+      [](const CaseConfig& c) { return c.target.porosity >= 0.0; }, "none"));
+  t.push_back(written_when(
+      simple("preparation/target_relative_density", KeyKind::number, K::non_negative, identity,
+             "the relative density after confinement (0 to 1, needs sample.void_ratio_limits; "
+             "docs/densities.md) [-]",
+             member<&CaseConfig::target, &DensityTarget::relative_density>()),
+      [](const CaseConfig& c) { return c.target.relative_density >= 0.0; }, "none"));
+  t.push_back(
+      written_when(simple("preparation/target_tolerance", KeyKind::number, K::positive, identity,
+                          "with a target: the largest miss of the porosity after confinement [-]",
+                          member<&CaseConfig::target, &DensityTarget::tolerance>()),
+                   target));
+  t.push_back(written_when(
+      simple("preparation/target_max_confinements", KeyKind::integer, K::positive_integer, identity,
+             "with a target: the search's most confinements per seed [-]",
+             member<&CaseConfig::target, &DensityTarget::max_confinements>()),
+      target));
   t.push_back(simple("preparation/placement_radius_factor", KeyKind::number, K::open_fraction,
                      specimen, "radii at placement / final radii s0 [-]",
                      member<&CaseConfig::specimen, &S::placement_radius_factor>()));

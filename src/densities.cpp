@@ -37,6 +37,7 @@ CaseConfig procedure_case(const CaseConfig& base, const DensitiesOptions& o, con
   c.consolidation.friction = p.friction;
   c.consolidation.rolling_friction = 0.0;
   c.consolidation.rolling_from_case = false;
+  c.target.porosity = c.target.relative_density = -1.0;  // a case's target: not these procedures'
   return c;
 }
 

@@ -17,6 +17,7 @@
 #include "case_schema.hpp"
 #include "contact_law.hpp"
 #include "csv_columns.hpp"
+#include "density_target.hpp"
 #include "json_input.hpp"
 #include "measurements.hpp"
 #include "provenance.hpp"
@@ -1266,6 +1267,14 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
                         "without holding the stress",
                         st["stage"].get<int>(), st["normal_stress_kPa"].get<double>()));
     }
+  if (summary.contains("preparation_target") && !summary["preparation_target"]["reached"])
+    out.push_back(fmt::format(
+        "preparation target missed: porosity {:.4f} after confinement against {:.4f} +- {:g} "
+        "(this seed reaches {:.4f} to {:.4f}; docs/densities.md)",
+        summary["preparation_target"]["porosity_reached"].get<double>(),
+        summary["preparation_target"]["porosity_target"].get<double>(), c.target.tolerance,
+        summary["preparation_target"]["reach"][0].get<double>(),
+        summary["preparation_target"]["reach"][1].get<double>()));
   const double cycle_energy = num("cycle_energy_balance_error_max");
   if (cycle_energy > kQuality.energy_balance)
     out.push_back(fmt::format("energy balance over a cycle off by up to {:.2g} (bound {:g})",
@@ -1345,8 +1354,9 @@ const StageInfo* find_stage_info(std::string_view name) {
   return nullptr;
 }
 
-ConfinedSpecimen confined_specimen(const CaseConfig& c, const std::string& cache_dir,
-                                   bool progress) {
+ConfinedSpecimen confined_specimen(
+    const CaseConfig& c, const std::string& cache_dir, bool progress,
+    const std::function<void(const std::string&, double, const std::string&)>& on_status) {
   StageList stages;  // the stages that make the shared specimen (prepare, consolidate)
   for (const StageInfo& info : direct_shear_stage_table())
     if (info.forms_specimen) stages.push_back(info.make(c));
@@ -1355,6 +1365,7 @@ ConfinedSpecimen confined_specimen(const CaseConfig& c, const std::string& cache
   o.checkpoints = false;
   o.progress = progress;
   o.cache_dir = cache_dir;
+  o.on_status = on_status;
   run_stages(stages, run, o);
   return {std::move(run.sim), std::move(run.records)};
 }
@@ -1608,9 +1619,58 @@ nlohmann::json case_summary(const CaseConfig& c, const Simulation& sim, const Sh
 
 /// timing.json: wall-clock figures differ from run to run, so they are kept apart from the
 /// (reproducible) summary.
+/// A case with its target's friction (docs/densities.md), or the case itself without one.
+struct TargetRun {
+  CaseConfig c;
+  std::string cache_dir;  ///< of the case's stages: the search's when it made one
+  TargetSearch search;
+  double seconds = 0.0;  ///< of the search, this session [s]
+};
+
+/// The search of the case's target after confinement (none: the case as it is): each confinement
+/// through the stage cache (the run's, else the case folder's target-cache/), so that a rerun or
+/// a resume replays it from there and the case's own stages start from the specimen it kept.
+TargetRun find_target_friction(const CaseConfig& c, const CaseRunOptions& opt,
+                               const fs::path& dir) {
+  TargetRun r{c, opt.specimen_cache_dir, {}, 0.0};
+  if (!c.target.any()) return r;
+  const auto t0 = Clock::now();
+  if (r.cache_dir.empty()) r.cache_dir = (dir / "target-cache").string();
+  int k = 0;
+  r.search = search_target_friction(c.target, [&](double f) {
+    ++k;
+    const std::string what = fmt::format("target search: confinement {} at friction {:.4g}", k, f);
+    if (opt.progress) std::fprintf(stderr, "case %s: %s\n", c.name.c_str(), what.c_str());
+    auto status = [&](const std::string& stage, double fraction, const std::string& detail) {
+      if (opt.on_status) opt.on_status(stage, fraction, what + "; " + detail);
+    };
+    const ConfinedSpecimen s =
+        confined_specimen(with_target_friction(c, f), r.cache_dir, opt.progress, status);
+    return s.records.at("consolidate").at("porosity").get<double>();
+  });
+  r.c = with_target_friction(c, r.search.friction);
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (opt.progress)
+    std::fprintf(stderr, "case %s: %s\n", c.name.c_str(), target_text(c.target, r.search).c_str());
+  return r;
+}
+
+/// The density at the start of shear against the gradation's limits (sample.void_ratio_limits),
+/// and the target's search.
+void add_density_results(nlohmann::json& summary, const CaseConfig& c, const TargetRun& t) {
+  if (!c.target.has_limits()) return;
+  const double n = summary["porosity_consolidated"].get<double>();
+  summary["void_ratio_consolidated"] = n / (1.0 - n);
+  summary["relative_density_consolidated"] = relative_density_of(c.target, n);
+  summary["void_ratio_limits"] = {c.target.e_min, c.target.e_max};
+  if (!c.target.any()) return;
+  summary["preparation_target"] = target_record(c.target, t.search);
+  summary["target_friction"] = t.search.friction;
+}
+
 void write_timing(const fs::path& dir, const StageRunStats& stats, int threads,
-                  Clock::time_point t_session) {
-  const nlohmann::json timing = {
+                  Clock::time_point t_session, double target_seconds) {
+  nlohmann::json timing = {
       {"wall_seconds", stats.wall_seconds},
       {"sessions", stats.sessions},
       {"threads", threads},
@@ -1619,6 +1679,7 @@ void write_timing(const fs::path& dir, const StageRunStats& stats, int threads,
        stats.wall_seconds > 0 ? stats.particle_steps / stats.wall_seconds : 0.0},
       {"stages_from_cache", stats.from_cache},
       {"this_session_seconds", std::chrono::duration<double>(Clock::now() - t_session).count()}};
+  if (target_seconds > 0.0) timing["target_search_seconds"] = target_seconds;  // before the stages
   write_file_atomic((dir / "timing.json").string(), timing.dump(2) + "\n");
 }
 
@@ -1653,21 +1714,31 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
   const nlohmann::json resolved = case_to_json(c);
   refuse_lowered_bound(dir, c);
 
-  StageList stages = direct_shear_stages(c);
+  // A target after confinement: the friction searched first (its confinements in the stage
+  // cache), then the case run with it (its specimen from the cache).
+  const TargetRun target = find_target_friction(c, opt, dir);
+  const CaseConfig& run_c = target.c;
+  StageList stages = direct_shear_stages(run_c);
   CaseRun run(dir);
-  StageRunOptions o = case_stage_options(c, opt, dir, resolved, threads);
+  StageRunOptions o = case_stage_options(run_c, opt, dir, resolved, threads);
+  o.config_hash = json_hash(case_identity_json(c));  // the case as given, target and all
+  o.cache_dir = target.cache_dir;
   const StageRunStats stats = run_stages(stages, run, o);
   if (!stats.finished) return nullptr;
 
   const Simulation& sim = *run.sim;
   const auto& shear = dynamic_cast<const ShearStage&>(*stages.back());
-  nlohmann::json summary = case_summary(c, sim, shear, run.records);
+  nlohmann::json summary = case_summary(run_c, sim, shear, run.records);
+  add_density_results(summary, c, target);
   const std::vector<std::string> reasons = quality_reasons(c, summary);
   summary["questionable"] = !reasons.empty();
   summary["quality_reasons"] = reasons;
+  if (c.target.any())
+    write_file_atomic((dir / "target_search.csv").string(),
+                      target_search_csv(c.target, target.search));
   write_file_atomic((dir / "summary.json").string(), summary.dump(2) + "\n");
-  write_timing(dir, stats, threads, t_session);
-  print_case_result(c, sim, shear, run.records, reasons, opt.progress);
+  write_timing(dir, stats, threads, t_session, target.seconds);
+  print_case_result(run_c, sim, shear, run.records, reasons, opt.progress);
   summary["wall_seconds"] = stats.wall_seconds;
   return summary;
 }

@@ -118,7 +118,8 @@ struct ConfinedSpecimen {
   std::unique_ptr<Simulation> sim;
   nlohmann::json records;  ///< stage name -> record
 };
-ConfinedSpecimen confined_specimen(const CaseConfig& c, const std::string& cache_dir,
-                                   bool progress);
+ConfinedSpecimen confined_specimen(
+    const CaseConfig& c, const std::string& cache_dir, bool progress,
+    const std::function<void(const std::string&, double, const std::string&)>& on_status = {});
 
 }  // namespace gs

@@ -14,7 +14,7 @@
 
 namespace gs {
 
-nlohmann::json load_json_file(const std::string& path) {
+std::string read_input_file(const std::string& path, const char* what) {
   // A regular file of reasonable size (not a device or a pipe that never ends: bounds before
   // work); the parsed document takes several times the text's size in memory.
   constexpr std::uintmax_t kMaxBytes = 64u << 20;
@@ -22,10 +22,8 @@ nlohmann::json load_json_file(const std::string& path) {
   if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
     throw InputError(fmt::format("{}: not a regular file", path));
   if (const std::uintmax_t n = std::filesystem::file_size(path, ec); !ec && n > kMaxBytes)
-    throw InputError(
-        fmt::format("{}: {} bytes, more than the limit of {} bytes of a JSON input "
-                    "(give many particles in a CSV file)",
-                    path, n, kMaxBytes));
+    throw InputError(fmt::format("{}: {} bytes, more than the limit of {} bytes of {}", path, n,
+                                 kMaxBytes, what));
   std::ifstream in(path);
   if (!in)
     throw InputError(fmt::format("{}: cannot open file ({}; looked for {})", path,
@@ -33,8 +31,14 @@ nlohmann::json load_json_file(const std::string& path) {
                                  std::filesystem::absolute(path).lexically_normal().string()));
   std::stringstream ss;
   ss << in.rdbuf();
+  return ss.str();
+}
+
+nlohmann::json load_json_file(const std::string& path) {
+  const std::string text =
+      read_input_file(path, "a JSON input (give many particles in a CSV file)");
   try {
-    return nlohmann::json::parse(ss.str());
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {  // parse errors and out-of-range numbers
     throw InputError(fmt::format("{}: malformed JSON: {}", path, e.what()));
   }

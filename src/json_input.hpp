@@ -20,6 +20,9 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The text of an input file: a regular file of at most 64 MiB (`what` names the input in the
+/// message of a larger one), else an InputError naming the file.
+std::string read_input_file(const std::string& path, const char* what);
 /// Reads and parses a JSON file; malformed JSON is an InputError naming the file and position.
 nlohmann::json load_json_file(const std::string& path);
 

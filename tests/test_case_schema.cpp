@@ -330,7 +330,12 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"box.upper_wall_extra", ""},
       {"consolidation.check_interval", ""},
       {"consolidation.consecutive_checks", ""},
-      {"consolidation.friction", ""},  // added with the key (limit densities)
+      {"consolidation.friction", ""},       // added with the key (limit densities)
+      {"preparation.target_porosity", ""},  // added with the keys (density after confinement)
+      {"preparation.target_relative_density", ""},
+      {"preparation.target_tolerance", ""},
+      {"preparation.target_max_confinements", ""},
+      {"sample.void_ratio_limits", ""},  // a pair, no column
       {"consolidation.equilibrium_ratio", ""},
       {"consolidation.lateral", ""},
       {"consolidation.lateral_stress", "Pa"},

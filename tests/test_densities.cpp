@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "case_config.hpp"
 #include "densities.hpp"
@@ -90,6 +91,55 @@ TEST(Densities, BadOptionsAreRefusedBeforeAnythingIsWritten) {
   EXPECT_NE(test::input_error_of([&] { densities_command(o); }).find("no-such-case.json"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(out));
+}
+
+// A target after confinement (docs/densities.md) on the small case: the search's ends are `dem
+// densities`' procedures (the same porosities, bit for bit), the case starts shearing within the
+// tolerance of the target, reports its relative density from the limits, and resumes bitwise
+// after a stop in its shear (the search replayed from its cache).
+TEST(Densities, TargetRelativeDensityIsReachedAndTheCaseResumesBitwise) {
+  const fs::path dir = test::fresh_dir("gs_test_target_case");
+  fs::create_directories(dir);
+  nlohmann::json j = load_json_file(kCase);
+  j["sample"]["library"] = test::kSourceDir + "/studies/samples.json";
+  j["sample"].erase("porosity");                      // generated at 0.30, as `dem densities` does
+  j["sample"]["void_ratio_limits"] = {0.221, 0.292};  // the small box's (docs/densities.md)
+  j["preparation"]["target_relative_density"] = 0.5;
+  std::ofstream(dir / "target.json") << j.dump(1);
+  const CaseConfig c = load_case((dir / "target.json").string());
+  const double n_target = target_porosity(c.target);
+  const nlohmann::json sum = test::run_case(c, dir / "run");
+  ASSERT_FALSE(sum.is_null());
+  const double n = sum["porosity_consolidated"].get<double>();
+  EXPECT_LE(std::abs(n - n_target), c.target.tolerance) << n << " against " << n_target;
+  const double e = n / (1.0 - n);
+  EXPECT_NEAR(sum["void_ratio_consolidated"].get<double>(), e, 1e-15);
+  EXPECT_NEAR(sum["relative_density_consolidated"].get<double>(), (0.292 - e) / (0.292 - 0.221),
+              1e-12);
+  EXPECT_TRUE(sum["preparation_target"]["reached"].get<bool>());
+  EXPECT_EQ(sum["quality_reasons"].dump().find("preparation target"), std::string::npos);
+  const double f = sum["target_friction"].get<double>();
+  EXPECT_GT(f, 0.0);
+  EXPECT_LT(f, 1.0);
+  auto search = test::csv_columns(dir / "run" / "target_search.csv");
+  ASSERT_GE(search["friction"].size(), 3u);
+  EXPECT_EQ(search["friction"][0], 0.0);
+  EXPECT_EQ(search["friction"][1], 1.0);
+  EXPECT_EQ(search["porosity"].back(), n);  // here the last confinement is the one kept
+  // The ends are `dem densities`' densest and loosest of seed 1.
+  DensitiesOptions o = options(dir / "densities");
+  o.case_file = (dir / "target.json").string();
+  o.seeds = 2;
+  testing::internal::CaptureStdout();
+  ASSERT_EQ(densities_command(o), 0);
+  testing::internal::GetCapturedStdout();
+  auto rows = test::csv_columns(dir / "densities" / "densities.csv");
+  EXPECT_EQ(rows["porosity"][0], search["porosity"][0]);  // densest, seed 1
+  EXPECT_EQ(rows["porosity"][2], search["porosity"][1]);  // loosest, seed 1
+  // Stopped in the shear and resumed: the same bytes.
+  test::expect_resumes_bitwise(c, "gs_test_target_resume", {4},
+                               {"summary.json", "timeseries.csv", "target_search.csv"});
+  fs::remove_all(dir);
 }
 
 TEST(Densities, ConsolidationFrictionIsPartOfTheIdentityOnlyWhenGiven) {
