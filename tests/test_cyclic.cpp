@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -110,6 +111,37 @@ TEST(Cyclic, StoppedMidCycleResumesToTheSameBits) {
   // An advance ends at a row or a turn: 15 is on the first leg back, 50 in the second cycle.
   test::expect_resumes_bitwise(parse_case(cyclic_json(0.0002, 2), "cyclic.json"), "gs_test_cyclic",
                                {15, 50}, {"summary.json", "timeseries.csv", "cycles.csv"});
+}
+
+// Cyclic shear at constant volume (shear.platen "fixed"): the platen stays at its height at every
+// row (to 1e-5 of the specimen's height, as the monotonic constant-volume test), sigma_n is the
+// response and cycles.csv records it at each cycle's end, every cycle balances its energy, and a
+// run stopped in its second cycle resumes to the same bits.
+TEST(Cyclic, AtConstantVolumeTheHeightStaysAndTheNormalStressIsTheResponse) {
+  nlohmann::json j = cyclic_json(0.0002, 2);
+  j["shear"]["platen"] = "fixed";
+  const CaseConfig c = parse_case(j, "cv-cyclic.json");
+  const fs::path dir = fresh("cv");
+  const nlohmann::json s = run(c, dir);
+  ASSERT_FALSE(s.is_null());
+  auto ts = test::csv_columns(dir / "timeseries.csv");
+  const double h_mm = s["height_consolidated_mm"].get<double>();
+  ASSERT_GT(ts["vertical_disp_mm"].size(), 100u);
+  for (double dy : ts["vertical_disp_mm"]) EXPECT_LE(std::fabs(dy), 1e-5 * h_mm);
+  const std::vector<double>& sn = ts["normal_stress_kPa"];
+  const auto [lo, hi] = std::minmax_element(sn.begin(), sn.end());
+  EXPECT_GT(*hi - *lo, 5.0);  // the response moves
+  auto cy = test::csv_columns(dir / "cycles.csv");
+  ASSERT_EQ(cy["cycle"].size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_LE(std::fabs(cy["vertical_disp_end_mm"][k]), 1e-5 * h_mm);
+    EXPECT_LT(std::fabs(cy["energy_balance_error"][k]), 0.01) << "cycle " << k + 1;
+  }
+  // The last cycle ends at the last row: its sigma_n is the series' (to the CSV's decimals).
+  EXPECT_NEAR(cy["normal_stress_end_kPa"][1], sn.back(), 1e-4);
+  fs::remove_all(dir);
+  test::expect_resumes_bitwise(c, "gs_test_cyclic_cv", {50},
+                               {"summary.json", "timeseries.csv", "cycles.csv"});
 }
 
 /// The same specimen, stress-controlled: cycles of tau +-amplitude, |u| at most `cap`.
