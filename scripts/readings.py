@@ -21,8 +21,12 @@ readings verdict table; each claim's numbers per reading; the coordination numbe
 during shear, total and mechanical, with paired intervals) and readings.csv (a row per reading
 and claim: verdict and numbers), and each reading's merged cases (DIR/<label>/summary.csv).
 
+With --paper-report (the paper study's REPORT.md) the report gains a section, between markers
+(replaced when run again), that lists each claim it finds contradicted with its verdict under
+each reading.
+
 Usage: /usr/bin/python3 scripts/readings.py --reading L=SPEC [--reading ...] --limits S=DIR ...
-           [--mu 0,0.4] [--paper-study studies/paper.json] --out DIR
+           [--mu 0,0.4] [--paper-study studies/paper.json] [--paper-report REPORT.md] --out DIR
 Exit code 2 on bad input (a folder that is not a results folder, a reading without cases, a
 limits table that cannot be read).
 """
@@ -253,6 +257,65 @@ def report(readings, checks, labels_text):
     return "\n".join(out)
 
 
+MARK_BEGIN = "<!-- readings: written by scripts/readings.py --paper-report; do not edit -->"
+MARK_END = "<!-- /readings -->"
+
+
+def contradicted_claims(report_text):
+    """[(claim id, claim)] of the rows of a REPORT.md's "Verdicts at a glance" table whose verdict
+    is contradicted."""
+    out, table = [], False
+    for line in report_text.splitlines():
+        if line.startswith("### Verdicts at a glance"):
+            table = True
+        elif table and line.startswith("#"):
+            break
+        elif table and line.startswith("| C") or table and line.startswith("| A."):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if len(cells) >= 3 and cells[2] == claims.CONTRADICTED:
+                out.append((cells[0], cells[1]))
+    return out
+
+
+def pointer_section(report_text, readings, checks, where):
+    """The section for the paper's REPORT.md: each claim it finds contradicted, with its verdict
+    and numbers under each reading."""
+    lines = [MARK_BEGIN, "## The contradicted claims under other readings of the preparation", "",
+             "The paper generates every sample at 15 % porosity and says no more about the state "
+             "its specimens start shearing in. The claims this report finds contradicted, tested "
+             f"again on specimens prepared to other states after confinement ({where}; "
+             "docs/densities.md):", ""]
+    found = contradicted_claims(report_text)
+    for cid, claim in found:
+        lines.append(f"- **{cid}** ({claim}):")
+        for r, _ in readings:
+            c = checks[r].get(cid)
+            lines.append(f"  - {r}: {VERDICT_SHORT.get(c.verdict, c.verdict) if c else '-'}"
+                         + (f" ({c.key_numbers})" if c else ""))
+    if not found:
+        lines.append("- (none)")
+    lines += ["- The rise of the coordination number during shear at mu_r = 0 (Notes on the data): "
+              "the table \"The coordination number at mu_r = 0\" there, and docs/densities.md.",
+              "", MARK_END]
+    return "\n".join(lines)
+
+
+def update_report(path, section):
+    """Puts `section` into the report between its markers (replacing an earlier one), before
+    "## Notes on the data" or at the end."""
+    text = Path(path).read_text()
+    if MARK_BEGIN in text:
+        head, rest = text.split(MARK_BEGIN, 1)
+        tail = rest.split(MARK_END, 1)[1] if MARK_END in rest else ""
+        text = head + section + tail
+    elif "\n## Notes on the data" in text:
+        head, tail = text.split("\n## Notes on the data", 1)
+        text = head + "\n" + section + "\n\n## Notes on the data" + tail
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    Path(path).write_text(text)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -266,6 +329,8 @@ def main(argv=None):
                                                  "studies" / "paper.json"),
                     help="the study file that reproduces the paper (its setup)")
     ap.add_argument("--out", required=True, help="folder of readings.md and readings.csv")
+    ap.add_argument("--paper-report", help="the paper study's REPORT.md: gains (or has replaced) "
+                    "a section on its contradicted claims under each reading")
     a = ap.parse_args(argv)
     try:
         limits = {s: (lo, hi) for s, lo, hi in map(read_limits, a.limits)}
@@ -287,9 +352,18 @@ def main(argv=None):
                 "".join(f", {k} = {' or '.join(f'{x:g}' if isinstance(x, float) else str(x) for x in v)}"
                         for k, v in w.items()) for p, s, w in sources) +
                 f" ({len(df)} cases)")
+        report_text = None
+        if a.paper_report:
+            try:
+                report_text = Path(a.paper_report).read_text()
+            except OSError as e:
+                raise InputError(f"{a.paper_report}: {e.strerror}")
     except (InputError, R.ResultsError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if report_text is not None:
+        update_report(a.paper_report, pointer_section(report_text, readings, checks,
+                                                      f"{out / 'readings.md'}"))
     (out / "readings.md").write_text(report(readings, checks, "\n".join(texts)) + "\n")
     rows = [{"reading": r, "claim": cid, "verdict": c.verdict, "numbers": c.key_numbers}
             for r, _ in readings for cid, c in checks[r].items()]

@@ -102,3 +102,24 @@ def test_readings_refuse_bad_input(tmp_path, capsys):
     assert not Path(out).exists()
     with pytest.raises(SystemExit):
         rd.main(["--out", out])  # --reading is required
+
+
+def test_paper_report_gains_one_section_on_its_contradicted_claims(tmp_path):
+    up = lambda mu, s: 100 + 50 * mu + 0.3 * s  # noqa: E731
+    a = folder(tmp_path, "a", cases("fine", [0.0, 0.4], [1, 2, 3], up, 0.17) +
+               cases("coarse", [0.0, 0.4], [1, 2, 3], up, 0.18))
+    report = tmp_path / "REPORT.md"
+    report.write_text("# Report\n\n### Verdicts at a glance\n\n| claim |  | verdict | numbers |\n"
+                      "|---|---|---|---|\n| C1.1 | The peak grows | reproduced | x |\n"
+                      "| C2.4 | Coarse sand is stronger than fine sand | contradicted | y |\n\n"
+                      "### Abstract\n\n## Notes on the data\n\n- a note\n")
+    args = ["--reading", f"r1={a}", "--out", str(tmp_path / "out"), "--paper-report", str(report)]
+    assert rd.main(args) == 0
+    assert rd.main(args) == 0  # again: the section is replaced, not added twice
+    text = report.read_text()
+    assert text.count(rd.MARK_BEGIN) == 1 and text.count(rd.MARK_END) == 1
+    assert text.index(rd.MARK_END) < text.index("## Notes on the data")
+    assert "- **C2.4** (Coarse sand is stronger than fine sand):" in text
+    assert "**C1.1**" not in text
+    # Equal strengths here: the claim is not resolved under r1.
+    assert "  - r1: not resolved (" in text
