@@ -52,6 +52,10 @@ status=0
 "$dem" study run "$study" --results "$results" "${args[@]}" || status=$?
 if [ "$status" -eq 130 ] || [ "$status" -eq 2 ]; then exit "$status"; fi
 /usr/bin/python3 "$here/scripts/figures.py" "$results"
+# A cyclic study (docs/cyclic.md): its cases' cycles in one table, per cell and cycle, and a figure.
+if compgen -G "$results/*/cycles.csv" > /dev/null; then
+  /usr/bin/python3 "$here/scripts/cycles.py" "$results"
+fi
 # Repeat runs kept in the repository (results/<study>/repeat) join the report's comparison.
 keep="$here/results/$name"
 repeat=()
@@ -62,7 +66,7 @@ if [ "$update" -eq 1 ]; then
   mkdir -p "$keep/figures" "$keep/timeseries"
   shopt -s nullglob  # pivots only with two dimensions or more, envelope.csv with normal stresses
   cp "$results"/summary.csv "$results"/cells.csv "$results"/pivot_*.csv "$results"/envelope*.csv \
-    "$results"/multi_stage_envelope*.csv \
+    "$results"/multi_stage_envelope*.csv "$results"/cycles*.csv \
     "$results/REPORT.md" "$keep/"
   cp "$results"/figures/*.png "$results"/figures/*.pdf "$keep/figures/"
   for f in "$results"/timeseries/*.csv; do
