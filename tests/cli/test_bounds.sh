@@ -77,6 +77,16 @@ refused shear_1e12_steps "/shear: displacement 0.002 m at 6e-09 m/s with a time 
 case_file cons '"consolidation": {"max_steps": 1e12}'
 refused consolidation_max_steps "/consolidation/max_steps: implies about 1e+12 time steps" \
   out_cons -- "$dem" run cons.json --out out_cons --quiet
+# A target after confinement beyond the gradation's limits (docs/densities.md): refused before any
+# confinement, with the reachable range; the same in a study (every case checked first).
+printf '{"sample": {"library": "%s", "name": "coarse", "void_ratio_limits": [0.1933, 0.2645]}, "preparation": {"target_porosity": 0.15}}\n' \
+  "$library" > target15.json
+refused target_unreachable "/preparation/target_porosity: porosity 0.1500 after confinement is out of the gradation's reach: 0.1620 to 0.2092" \
+  out_target15 -- "$dem" run target15.json --out out_target15 --quiet
+printf '{"name": "t", "base": {"preparation": {"target_relative_density": 0.5}}, "samples": {"coarse": {"library": "%s"}}, "matrix": [{"parameter": "rolling_friction", "values": [0, 0.4]}]}\n' \
+  "$library" > target_study.json
+refused study_target_without_limits "(case coarse-mur0)/preparation/target_relative_density: needs sample.void_ratio_limits" \
+  res_target -- "$dem" study run target_study.json --results res_target
 case_file prep '"preparation": {"expansion_increments": 100000, "steps_per_increment": 1e8}'
 refused preparation_steps "/preparation: expansion_increments x steps_per_increment: implies about 1e+13" \
   out_prep -- "$dem" run prep.json --out out_prep --quiet
