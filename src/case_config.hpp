@@ -144,6 +144,9 @@ struct CaseConfig {
   /// (held as the consolidation holds its stress), and the box shears on by shear_displacement,
   /// once per value [Pa]. Empty: one stage (the paper's test).
   std::vector<double> reload_stresses;
+  /// Multi-stage loading: a stage ends at the first row where its peak lies this far behind (in
+  /// shear displacement), or at shear_displacement [m]; 0: every stage at shear_displacement.
+  double stage_end_after_peak = 0.0;
   ConsolidationParams consolidation{};
   DensityTarget target{};         ///< the density after confinement instead of preparation.friction
   double servo_gain = 0.8;        ///< alpha_s of the platen [-]

@@ -83,10 +83,19 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
           "multi-stage loading (shear.reload_stresses) reloads the platen's servo between its "
           "stages and shears each by shear.displacement: not with a fixed platen nor to the "
           "critical state");
+    if (c.stage_end_after_peak >= c.shear_displacement)
+      root.child("shear")
+          .child("stage_end_after_peak")
+          .fail(fmt::format("must be below shear.displacement ({} m), the stages' cap",
+                            c.shear_displacement));
   } else if (group == "shear" && c.shear_displacement >= c.box.extension_length) {
     root.fail(fmt::format("shear displacement {} m needs box.extension_length > it (is {} m)",
                           c.shear_displacement, c.box.extension_length));
   }
+  if (group == "shear" && c.stage_end_after_peak > 0.0 && c.reload_stresses.empty())
+    root.child("shear")
+        .child("stage_end_after_peak")
+        .fail("ends the stages of a multi-stage test: give shear.reload_stresses too");
 }
 
 /// The checks of a target after confinement (docs/densities.md) and its generation porosity: the

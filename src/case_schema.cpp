@@ -499,6 +499,12 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
       [](const CaseConfig& c) { return nlohmann::json(c.reload_stresses); }, read_reload_stresses);
   t.push_back(written_when(
       std::move(reload), [](const CaseConfig& c) { return !c.reload_stresses.empty(); }, "none"));
+  t.push_back(written_when(
+      quantity("shear/stage_end_after_peak", Q::length, K::non_negative, protocol,
+               "multi-stage loading: a stage ends once its peak lies this far behind, at most at "
+               "shear/displacement (0: at shear/displacement; docs/multi-stage.md) [m]",
+               member<&CaseConfig::stage_end_after_peak>()),
+      [](const CaseConfig& c) { return c.stage_end_after_peak > 0.0; }));
   // With a target after confinement the search sets it (not written, and refused if given).
   t.push_back(written_when(
       simple("preparation/friction", KeyKind::number, K::non_negative, specimen,

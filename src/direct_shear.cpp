@@ -594,7 +594,7 @@ class ShearStage final : public Stage {
     // reference, in pieces that end at its samples; a cyclic shear stops at each turn too.
     std::int64_t next = std::min(total_, row_trigger().next_after(step_));
     if (quarter_ > 0) next = std::min(next, (step_ / quarter_ + 1) * quarter_);
-    if (segment_ > 0) next = std::min(next, (step_ / segment_ + 1) * segment_);
+    if (segment_ > 0) next = std::min(next, segment_end());
     if (ref_every_ > 0) {
       const StepTrigger reference{ref_every_};
       while (step_ < next) {
@@ -609,7 +609,7 @@ class ShearStage final : public Stage {
     }
     if (quarter_ == 0 || row_trigger().fires(step_) || step_ >= total_) record(run);
     if (quarter_ > 0 && step_ % quarter_ == 0) turn(run);
-    if (segment_ > 0 && step_ % segment_ == 0) end_segment(run);
+    if (segment_ > 0 && !holding_ && (step_ == segment_end() || peak_behind())) end_segment(run);
     if (stress_cyclic_) stress_turn(run);
     return done();
   }
@@ -709,6 +709,8 @@ class ShearStage final : public Stage {
     f("reload_checks_passed", nullptr, s.hold_passed_, false);
     f("stage_start", nullptr, s.segment_start_, false);
     f("stage_rows", nullptr, s.segments_, false);
+    f("stage_first_step", nullptr, s.seg_begin_, false);
+    f("stage_start_disp", nullptr, s.seg_u0_, false);
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
@@ -725,6 +727,7 @@ class ShearStage final : public Stage {
   double stress_ratio_peak() const { return ratio_peak_; }
   double min_dy() const { return min_dy_; }
   double tau() const { return tau_; }
+  double u() const { return u_; }
   /// The residual shear stress [Pa]: the mean tau over the rows with u >= 0.9 x the shear
   /// displacement; of a shear to the critical state, over the rows of the last window.
   double residual() const {
@@ -748,6 +751,8 @@ class ShearStage final : public Stage {
   /// tau at its end, the platen's rise over it, the reload's steps before it and whether the
   /// reload converged (1) or ran to consolidation.max_steps (0); SI).
   const std::vector<std::array<double, 7>>& stages() const { return segments_; }
+  /// Each stage's u at its start [m] (empty after a resume from a checkpoint of an older build).
+  const std::vector<double>& stage_starts() const { return seg_u0_; }
   double mean_servo_error() const {
     return rows_ > 1 ? err_sum_ / static_cast<double>(rows_ - 1) : 0.0;
   }
@@ -941,6 +946,17 @@ class ShearStage final : public Stage {
   /// A multi-stage test at the start of a stage's shear: its platen height, peak and u so far.
   void start_segment(const CaseRun& run) {
     segment_start_ = {platen_height(*run.sim) - y0_, -1e300, u_, 0.0, 1.0};
+    seg_begin_ = step_;
+    seg_u0_.push_back(u_);
+  }
+  /// The step a stage's shear began at (a checkpoint of a build before stage_end_after_peak:
+  /// every stage of shear_displacement), and the latest it ends at.
+  std::int64_t segment_begin() const { return seg_begin_ >= 0 ? seg_begin_ : stage_ * segment_; }
+  std::int64_t segment_end() const { return segment_begin() + segment_; }
+  /// shear.stage_end_after_peak: the stage's peak lies that far behind the present row.
+  bool peak_behind() const {
+    return c_.stage_end_after_peak > 0.0 && segment_start_[1] > -1e299 &&
+           u_ - segment_start_[2] >= c_.stage_end_after_peak;
   }
   /// A multi-stage test at the end of a stage's shear: its row, and (before the last) the reload
   /// to the next normal stress with the box at rest.
@@ -948,6 +964,8 @@ class ShearStage final : public Stage {
     const double dy = platen_height(*run.sim) - y0_;
     segments_.push_back({target(), segment_start_[1], segment_start_[2], tau_,
                          dy - segment_start_[0], segment_start_[3], segment_start_[4]});
+    // Ended after its peak before its cap: the later stages start (and the test ends) earlier.
+    total_ -= segment_end() - step_;
     if (step_ >= total_) return;
     ++stage_;
     holding_ = true;
@@ -981,6 +999,12 @@ class ShearStage final : public Stage {
   /// The stage record's criterion: what ends the shear of this test type.
   std::string criterion_text() const {
     const double v = c_.shear_speed;
+    if (segment_ > 0 && c_.stage_end_after_peak > 0.0)
+      return fmt::format(
+          "{} stages at {} m/s, each ending once its peak lies {} m behind (at most {} m), "
+          "reloaded between them to {} Pa",
+          c_.reload_stresses.size() + 1, v, c_.stage_end_after_peak, c_.shear_displacement,
+          fmt::join(c_.reload_stresses, ", "));
     if (segment_ > 0)
       return fmt::format("{} stages of {} m at {} m/s, reloaded between them to {} Pa",
                          c_.reload_stresses.size() + 1, c_.shear_displacement, v,
@@ -1165,7 +1189,9 @@ class ShearStage final : public Stage {
   bool holding_ = false;
   std::array<double, 5> segment_start_{};
   std::vector<std::array<double, 7>> segments_;
-  std::int64_t ref_every_ = 0;  ///< steps between samples of the damping reference (0: none)
+  std::int64_t seg_begin_ = -1;  ///< the present stage's first step (-1: an older checkpoint's)
+  std::vector<double> seg_u0_;   ///< each stage's u at its start [m]
+  std::int64_t ref_every_ = 0;   ///< steps between samples of the damping reference (0: none)
   std::vector<std::vector<double>> ref_samples_;  ///< the window: per sample the strips' sums of
                                                   ///< area v_x, area v_y, area omega, area
 };
@@ -1253,9 +1279,11 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
   // reload hold its stress.
   if (summary.contains("multi_stage"))
     for (const auto& st : summary["multi_stage"]) {
-      const double start = 1e3 * c.shear_displacement * (st["stage"].get<double>() - 1.0);
-      if (st["shear_disp_at_peak_mm"].get<double>() - start >=
-          kQuality.peak_fraction * 1e3 * c.shear_displacement)
+      const double start = st.value("shear_disp_start_mm",
+                                    1e3 * c.shear_displacement * (st["stage"].get<double>() - 1.0));
+      if (!st.value("ended_after_peak", false) &&
+          st["shear_disp_at_peak_mm"].get<double>() - start >=
+              kQuality.peak_fraction * 1e3 * c.shear_displacement)
         out.push_back(
             fmt::format("stage {} (at {:g} kPa): its peak lies in the last {:.0f} % of "
                         "its {:g} mm: it may not have reached it",
@@ -1442,6 +1470,8 @@ void add_multi_stage_results(nlohmann::json& summary, const CaseConfig& c,
   for (double s : c.reload_stresses) summary["protocol"]["reload_stresses_kPa"].push_back(1e-3 * s);
   nlohmann::json rows = nlohmann::json::array();
   std::vector<double> x, y;
+  const std::vector<double>& u0 = shear.stage_starts();
+  const bool starts = u0.size() == shear.stages().size();
   for (std::size_t k = 0; k < shear.stages().size(); ++k) {
     const auto& r = shear.stages()[k];
     rows.push_back({{"stage", k + 1},
@@ -1452,6 +1482,13 @@ void add_multi_stage_results(nlohmann::json& summary, const CaseConfig& c,
                     {"vertical_disp_change_mm", 1e3 * r[4]},
                     {"reload_steps", static_cast<std::int64_t>(r[5])},
                     {"reload_converged", r[6] != 0.0}});
+    if (!starts) continue;
+    // The stage's start and end (the next stage's start: the box rests while reloading).
+    const double end = k + 1 < u0.size() ? u0[k + 1] : shear.u();
+    rows.back()["shear_disp_start_mm"] = 1e3 * u0[k];
+    rows.back()["shear_disp_end_mm"] = 1e3 * end;
+    if (c.stage_end_after_peak > 0.0)
+      rows.back()["ended_after_peak"] = end - r[2] >= c.stage_end_after_peak;
     x.push_back(1e-3 * r[0]);
     y.push_back(1e-3 * r[1]);
   }

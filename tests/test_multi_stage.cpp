@@ -102,6 +102,51 @@ TEST(MultiStage, StoppedMidReloadOrMidStageResumesToTheSameBits) {
                                {"summary.json", "timeseries.csv"});
 }
 
+// shear.stage_end_after_peak: a stage ends at the first row whose u lies that far past the
+// stage's peak so far (or at its cap), the next stage starts there, and the summary's stage rows
+// give each stage's start and end; stopped in the second stage, it resumes to the same bits.
+TEST(MultiStage, StagesEndOnceTheirPeakLiesBehind) {
+  nlohmann::json j = ms_json();
+  j["shear"]["stage_end_after_peak"] = 0.0001;
+  const CaseConfig c = parse_case(j, "ms-peak.json");
+  const auto dir = test::fresh_dir("gs_test_ms_peak");
+  const nlohmann::json s = test::run_case(c, dir);
+  const Series ts = read_series(dir);
+  const nlohmann::json& st = s["multi_stage"];
+  ASSERT_EQ(st.size(), 3u);
+  std::size_t i = 1;  // the first row after the confined state
+  int early = 0;
+  for (int k = 0; k < 3; ++k) {
+    SCOPED_TRACE(k + 1);
+    const nlohmann::json& r = st[k];
+    const double u0 = r["shear_disp_start_mm"].get<double>(),
+                 u1 = r["shear_disp_end_mm"].get<double>();
+    EXPECT_NEAR(ts.u[i - 1], u0, 1e-5);  // a stage starts where the last one (or the test) did
+    // Walk the stage's rows: the peak so far, and where u first lies 0.1 mm past it.
+    double peak = -1e300, peak_u = 0.0, end = u0;
+    for (; i < ts.u.size(); ++i) {
+      if (ts.tau[i] > peak) peak = ts.tau[i], peak_u = ts.u[i];
+      end = ts.u[i];
+      if (ts.u[i] - peak_u >= 0.1 - 1e-9 || ts.u[i] - u0 >= 0.4 - 1e-5) break;
+    }
+    EXPECT_NEAR(u1, end, 1e-5);
+    EXPECT_NEAR(r["peak_shear_stress_kPa"].get<double>(), peak, 1e-4);
+    EXPECT_NEAR(r["shear_disp_at_peak_mm"].get<double>(), peak_u, 1e-5);
+    const bool after = r["ended_after_peak"].get<bool>();
+    EXPECT_EQ(after, u1 - peak_u >= 0.1 - 1e-9);
+    if (after) {
+      EXPECT_LT(u1 - u0, 0.4 - 1e-5);  // before the cap
+    }
+    early += after ? 1 : 0;
+    i += 2;  // past the stage's last row and the reloaded state's
+  }
+  EXPECT_GE(early, 1);  // the later stages peak early: their specimen has been sheared before
+  EXPECT_NEAR(ts.u.back(), st[2]["shear_disp_end_mm"].get<double>(), 1e-5);
+  EXPECT_LT(ts.u.back(), 1.2 - 1e-3);
+  std::filesystem::remove_all(dir);
+  test::expect_resumes_bitwise(c, "gs_test_ms_peak", {30}, {"summary.json", "timeseries.csv"});
+}
+
 TEST(MultiStage, ImpossibleCombinationsAreRefusedWithTheirPath) {
   const auto error = [](const nlohmann::json& j) {
     return test::input_error_of([&] { parse_case(j, "bad.json"); });
@@ -126,6 +171,17 @@ TEST(MultiStage, ImpossibleCombinationsAreRefusedWithTheirPath) {
   j["shear"]["damping_reference"] = "absolute";
   j["shear"]["cyclic_amplitude"] = 0.0002;
   EXPECT_NE(error(j).find("/shear/reload_stresses"), std::string::npos) << error(j);
+  j = ms_json();
+  j["shear"]["stage_end_after_peak"] = 0.0004;  // not below the stages' cap
+  EXPECT_NE(error(j).find("/shear/stage_end_after_peak: must be below shear.displacement"),
+            std::string::npos)
+      << error(j);
+  j = ms_json();
+  j["shear"].erase("reload_stresses");
+  j["shear"]["stage_end_after_peak"] = 0.0001;
+  EXPECT_NE(error(j).find("/shear/stage_end_after_peak: ends the stages of a multi-stage test"),
+            std::string::npos)
+      << error(j);
 }
 
 }  // namespace
