@@ -394,7 +394,7 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"shear.reload_stresses", ""},  // added with the key (multi-stage loading): a list, no column
       {"shear.speed", "m_per_s"},
       {"shear.stage_end_after_peak", "m"},  // added with the key (multi-stage at the peak)
-      {"shear.steady_ratio_change", ""},  // added with the keys (critical state)
+      {"shear.steady_ratio_change", ""},    // added with the keys (critical state)
       {"shear.steady_volume_change", ""},
       {"shear.steady_window", "m"},
       {"shear.until", ""},
