@@ -104,10 +104,14 @@ int densities_command(const DensitiesOptions& o) {
       "  densest (friction %g): e_min = %.4f [%.4f, %.4f]\n"
       "  loosest (friction %g): e_max = %.4f [%.4f, %.4f]\n"
       "  Dr = (e_max - e) / (e_max - e_min); tables in %s (densities.csv, "
-      "densities_summary.csv)\n",
+      "densities_summary.csv)\n"
+      "  reachable after confinement: porosity %.4f to %.4f; a case targets a state in it with\n"
+      "  \"sample\": {..., \"void_ratio_limits\": \"%s\"} and \"preparation\": "
+      "{\"target_relative_density\": ...} (docs/densities.md)\n",
       o.case_file.c_str(), base.sample.c_str(), 1e3 * base.box.length, 1e3 * base.box.height,
       1e-3 * base.normal_stress, o.seeds, o.dense_friction, e[0].mean, e[0].low, e[0].high,
-      o.loose_friction, e[1].mean, e[1].low, e[1].high, o.out.c_str());
+      o.loose_friction, e[1].mean, e[1].low, e[1].high, o.out.c_str(),
+      porosity_of_void_ratio(e[0].mean), porosity_of_void_ratio(e[1].mean), o.out.c_str());
   return 0;
 }
 
