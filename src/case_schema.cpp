@@ -2,12 +2,14 @@
 
 #include <cmath>
 #include <filesystem>
+#include <sstream>
 #include <type_traits>
 #include <utility>
 
 #include <fmt/format.h>
 
 #include "contact_json.hpp"
+#include "csv_columns.hpp"
 #include "gradation.hpp"
 
 namespace gs {
@@ -177,23 +179,10 @@ void read_gradation(JsonNode& s, CaseConfig& c) {
 std::pair<double, double> read_limits_table(std::filesystem::path file) {
   if (std::filesystem::is_directory(file) || file.extension() != ".csv")
     file /= "densities_summary.csv";
-  const std::string text = read_input_file(file.string(), "a table");
   std::vector<std::vector<std::string>> rows;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    std::vector<std::string> cells;
-    std::string line = text.substr(start, end - start);
-    for (std::size_t p = 0;;) {
-      const std::size_t q = line.find(',', p);
-      cells.push_back(line.substr(p, q == std::string::npos ? std::string::npos : q - p));
-      if (q == std::string::npos) break;
-      p = q + 1;
-    }
-    if (!line.empty()) rows.push_back(std::move(cells));
-    start = end + 1;
-  }
+  std::istringstream text(read_input_file(file.string(), "a table"));
+  for (std::string line; std::getline(text, line);)
+    if (!line.empty()) rows.push_back(split_csv_line(line));
   auto column = [&](const std::string& name) -> std::size_t {
     if (!rows.empty())
       for (std::size_t k = 0; k < rows[0].size(); ++k)

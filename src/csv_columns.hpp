@@ -14,6 +14,23 @@
 
 namespace gs {
 
+/// The cells of one line of a CSV file (split at every comma; a carriage return dropped): how
+/// the program reads back the tables it wrote.
+inline std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char ch : line) {
+    if (ch == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else if (ch != '\r') {
+      cur += ch;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
 template <class Row>
 struct CsvColumn {
   std::string name;  ///< e.g. "shear_disp_mm"

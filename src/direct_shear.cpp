@@ -609,7 +609,7 @@ class ShearStage final : public Stage {
     }
     if (quarter_ == 0 || row_trigger().fires(step_) || step_ >= total_) record(run);
     if (quarter_ > 0 && step_ % quarter_ == 0) turn(run);
-    if (segment_ > 0 && !holding_ && (step_ == segment_end() || peak_behind())) end_segment(run);
+    if (segment_ > 0 && (step_ == segment_end() || peak_behind())) end_segment(run);
     if (stress_cyclic_) stress_turn(run);
     return done();
   }

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "csv_columns.hpp"
 #include "results_files.hpp"
 
 namespace gs {
@@ -26,21 +27,6 @@ Eigen::MatrixXd inverse_normal_matrix(const Eigen::HouseholderQR<Eigen::MatrixXd
   const Eigen::MatrixXd r_inv =
       r.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(p, p));
   return r_inv * r_inv.transpose();
-}
-
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char ch : line) {
-    if (ch == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else if (ch != '\r') {
-      cur += ch;
-    }
-  }
-  out.push_back(cur);
-  return out;
 }
 
 /// A normal stress [kPa] as written in column names: 50, 12.5.
