@@ -29,6 +29,11 @@ A shear to the critical state (shear.until "critical_state", docs/critical-state
 window shaded on the shear stress and vertical displacement panels: green with the window's mean
 tau / sigma_n and phi_cs where the steady state held, orange where the cap ended the shear.
 
+A protocol of several shear stages (shear.protocol, docs/protocol.md) draws each stage in its own
+colour, named in the legend (its test and whether drained or at constant volume); with a stage at
+constant volume the third panel is the stress path instead of Z. The stages are known from
+summary.json: a case still running draws its rows in one colour.
+
 A case that is still running is drawn up to its last row, its specimen panel marked as not yet
 available. A folder without a readable timeseries.csv is refused with exit code 2.
 """
@@ -150,6 +155,36 @@ def critical_state_window(ax_tau, ax_dy, summary, config, u):
     ax_tau.legend(fontsize=8)
 
 
+def protocol_stages(summary, ts):
+    """shear.protocol's stages (docs/protocol.md) as (label, row mask) pairs, from summary.json's
+    protocol_stages (the steps of each) and the time series' step column; None without them."""
+    stages = (summary or {}).get("protocol_stages")
+    if not stages or "step" not in ts.columns:
+        return None
+    out, lo, end = [], -np.inf, ts.step.iloc[0]
+    for st in stages:
+        end += st["steps"]
+        how = "constant volume" if st.get("platen") == "fixed" else "drained"
+        out.append((f"stage {st['stage']}: {st['test'].replace('_', ' ')}, {how}",
+                    (ts.step > lo) & (ts.step <= end)))
+        lo = end
+    return out
+
+
+def draw_stages(axes, stages, ts, columns):
+    """Each stage's rows in its own colour on each (axis, x column, y column), joined to the
+    stage before it at its first row."""
+    for (ax, x, y) in columns:
+        if x not in ts.columns or y not in ts.columns:
+            continue
+        for k, (label, mask) in enumerate(stages):
+            rows = np.flatnonzero(mask.to_numpy())
+            if not len(rows):
+                continue
+            rows = np.concatenate([[rows[0] - 1], rows]) if rows[0] > 0 else rows
+            ax.plot(ts[x].iloc[rows], ts[y].iloc[rows], color=f"C{k}", lw=1.4, label=label)
+
+
 def draw(case_dir):
     """The figure of a case, or SystemExit(2) if it cannot be drawn."""
     ts = read_csv(case_dir / "timeseries.csv")
@@ -164,26 +199,45 @@ def draw(case_dir):
               ("vertical_disp_mm", "vertical displacement [mm] (dilation > 0)"),
               ("coordination", "coordination number Z = 2 Nc / Np [-]")]
     constant_volume = ((config or {}).get("shear") or {}).get("platen") == "fixed"
+    stages = protocol_stages(summary, ts)
+    stage_cv = bool(stages) and any(st.get("platen") == "fixed"
+                                    for st in summary["protocol_stages"])
     if constant_volume:
         panels[1] = None
+    if stages:
+        panels = [p and (p[0], p[1], True) for p in panels]
+        if stage_cv:
+            panels[2] = None
     for ax, panel in zip([axes[0][0], axes[0][1], axes[1][0]], panels):
         if panel is None:
             continue
-        col, label = panel
+        col, label = panel[:2]
         ax.set_xlabel("shear displacement [mm]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         if col not in ts.columns:
             ax.text(0.5, 0.5, f"no column {col}", transform=ax.transAxes, ha="center")
             continue
-        ax.plot(u, ts[col], color="C0", lw=1.4)
+        if len(panel) > 2:
+            draw_stages(ax, stages, ts, [(ax, "shear_disp_mm", col)])
+        else:
+            ax.plot(u, ts[col], color="C0", lw=1.4)
     if "shear_stress_kPa" in ts.columns and len(ts) > 1:
-        k = ts.shear_stress_kPa.iloc[1:].idxmax()
+        # The peak of the test (with stages: of the last, the one summary.json reports).
+        rows = ts.shear_stress_kPa.iloc[1:] if not stages else ts.shear_stress_kPa[stages[-1][1]]
+        k = rows.idxmax()
         axes[0][0].plot(u[k], ts.shear_stress_kPa[k], "o", color="C3", ms=5,
                         label=f"peak {ts.shear_stress_kPa[k]:.1f} kPa at {u[k]:.3f} mm")
         axes[0][0].legend(fontsize=8)
     if constant_volume:
         stress_path(axes[0][1], ts)
+    if stage_cv:
+        ax = axes[1][0]
+        ax.set_xlabel("normal stress [kPa]")
+        ax.set_ylabel("shear stress [kPa]")
+        ax.grid(alpha=0.3)
+        ax.set_title("stress path", fontsize=9)
+        draw_stages(ax, stages, ts, [(ax, "normal_stress_kPa", "shear_stress_kPa")])
     critical_state_window(axes[0][0], axes[0][1] if not constant_volume else None, summary,
                           config, u)
     stage_peaks(axes[0][0], summary)

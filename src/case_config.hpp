@@ -147,6 +147,10 @@ struct CaseConfig {
   /// Multi-stage loading: a stage ends at the first row where its peak lies this far behind (in
   /// shear displacement), or at shear_displacement [m]; 0: every stage at shear_displacement.
   double stage_end_after_peak = 0.0;
+  /// shear.protocol (docs/protocol.md): the shear stages after the confinement, each an object
+  /// of shear keys given over the case's own (shear_stage_case), as checked by parse_case.
+  /// Empty: one shear stage from the shear keys (the paper's protocol).
+  std::vector<nlohmann::json> shear_protocol;
   ConsolidationParams consolidation{};
   DensityTarget target{};         ///< the density after confinement instead of preparation.friction
   double servo_gain = 0.8;        ///< alpha_s of the platen [-]
@@ -164,6 +168,12 @@ double lateral_stress_target(const CaseConfig& c);
 double consolidation_rolling(const CaseConfig& c);
 /// The ball-ball friction coefficient while consolidating [-].
 double consolidation_friction(const CaseConfig& c);
+
+/// Stage `k` of shear.protocol: the case with the stage's shear keys over its own and no
+/// protocol (the case itself, as one stage, without a protocol).
+CaseConfig shear_stage_case(const CaseConfig& c, std::size_t k);
+/// The shear stages' cases: one per stage of shear.protocol, else the case itself.
+std::vector<CaseConfig> shear_stage_cases(const CaseConfig& c);
 
 CaseConfig load_case(const std::string& path);
 /// `doc` is the case object; `file` names it in messages and anchors relative paths.

@@ -3,7 +3,9 @@
 // (which knows the case) sits between the two.
 #include "case_config.hpp"
 
+#include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <optional>
 
 #include <fmt/format.h>
@@ -26,6 +28,67 @@ void open_group(JsonNode& root, const std::string& group, std::optional<JsonNode
   }
 }
 
+/// The checks across the keys of a shear stage (`key(name)`: the node of its key, `where`: of
+/// the stage as a whole): the case's shear object, and each stage of shear.protocol.
+void check_shear_keys(const CaseConfig& c, const std::function<JsonNode(const char*)>& key,
+                      JsonNode& where) {
+  if (c.cyclic.amplitude > 0.0 && c.cyclic.stress_amplitude > 0.0)
+    key("cyclic_stress_amplitude")
+        .fail(
+            "a cyclic shear is displacement- or stress-controlled: give cyclic_amplitude or "
+            "cyclic_stress_amplitude, not both");
+  if (c.cyclic.any() && !c.reload_stresses.empty())
+    key("reload_stresses")
+        .fail("multi-stage loading is a monotonic shear: not with shear.cyclic_amplitude");
+  if (c.cyclic.any()) {
+    // A cyclic shear (docs/cyclic.md): the amplitude (stress-controlled: the displacement, its
+    // cap) reaches out.
+    if (c.cyclic.stress_amplitude > 0.0 && c.shear_displacement >= c.box.extension_length)
+      where.fail(
+          fmt::format("shear displacement {} m (the cap on |u| of a stress-controlled cyclic "
+                      "shear) needs box.extension_length > it (is {} m)",
+                      c.shear_displacement, c.box.extension_length));
+    if (c.cyclic.amplitude >= c.box.extension_length)
+      where.fail(
+          fmt::format("shear cyclic_amplitude {} m needs box.extension_length > it (is {} m)",
+                      c.cyclic.amplitude, c.box.extension_length));
+    if (c.shear_end == ShearEnd::critical_state)
+      key("until").fail(
+          "\"critical_state\" ends a monotonic shear; a cyclic shear ends after its cycles");
+    if (c.shear_damping_reference == DampingReference::mean_flow)
+      key("damping_reference")
+          .fail(
+              "\"mean_flow\" follows the mean flow of one direction; a cyclic shear reverses it "
+              "(use \"absolute\")");
+  } else if (!c.reload_stresses.empty()) {
+    // Multi-stage loading (docs/multi-stage.md): the stages' displacements add up.
+    const double total = c.shear_displacement * static_cast<double>(c.reload_stresses.size() + 1);
+    if (total >= c.box.extension_length)
+      where.fail(fmt::format(
+          "multi-stage loading: {} stages of {} m shear the box by {} m, which "
+          "needs box.extension_length > it (is {} m)",
+          c.reload_stresses.size() + 1, c.shear_displacement, total, c.box.extension_length));
+    const char* other = c.shear_platen == PlatenControl::fixed    ? "platen"
+                        : c.shear_end == ShearEnd::critical_state ? "until"
+                                                                  : nullptr;
+    if (other != nullptr)
+      key(other).fail(
+          "multi-stage loading (shear.reload_stresses) reloads the platen's servo between its "
+          "stages and shears each by shear.displacement: not with a fixed platen nor to the "
+          "critical state");
+    if (c.stage_end_after_peak >= c.shear_displacement)
+      key("stage_end_after_peak")
+          .fail(fmt::format("must be below shear.displacement ({} m), the stages' cap",
+                            c.shear_displacement));
+  } else if (c.shear_displacement >= c.box.extension_length) {
+    where.fail(fmt::format("shear displacement {} m needs box.extension_length > it (is {} m)",
+                           c.shear_displacement, c.box.extension_length));
+  }
+  if (c.stage_end_after_peak > 0.0 && c.reload_stresses.empty())
+    key("stage_end_after_peak")
+        .fail("ends the stages of a multi-stage test: give shear.reload_stresses too");
+}
+
 /// Closes the object of a case's keys: the checks across its keys, its unknown keys, then the
 /// checks across objects that its keys complete. In the order of the parser before the schema, so
 /// that a file with several errors still reports the same first one (tests/test_case_schema.cpp).
@@ -37,65 +100,10 @@ void close_group(JsonNode& root, const std::string& group, std::optional<JsonNod
     node->finish();
     node.reset();
   }
-  if (group == "shear" && c.cyclic.amplitude > 0.0 && c.cyclic.stress_amplitude > 0.0)
-    root.child("shear")
-        .child("cyclic_stress_amplitude")
-        .fail(
-            "a cyclic shear is displacement- or stress-controlled: give cyclic_amplitude or "
-            "cyclic_stress_amplitude, not both");
-  if (group == "shear" && c.cyclic.any() && !c.reload_stresses.empty())
-    root.child("shear")
-        .child("reload_stresses")
-        .fail("multi-stage loading is a monotonic shear: not with shear.cyclic_amplitude");
-  if (group == "shear" && c.cyclic.any()) {
-    // A cyclic shear (docs/cyclic.md): the amplitude (stress-controlled: the displacement, its
-    // cap) reaches out.
-    if (c.cyclic.stress_amplitude > 0.0 && c.shear_displacement >= c.box.extension_length)
-      root.fail(
-          fmt::format("shear displacement {} m (the cap on |u| of a stress-controlled cyclic "
-                      "shear) needs box.extension_length > it (is {} m)",
-                      c.shear_displacement, c.box.extension_length));
-    if (c.cyclic.amplitude >= c.box.extension_length)
-      root.fail(fmt::format("shear cyclic_amplitude {} m needs box.extension_length > it (is {} m)",
-                            c.cyclic.amplitude, c.box.extension_length));
-    if (c.shear_end == ShearEnd::critical_state)
-      root.child("shear").child("until").fail(
-          "\"critical_state\" ends a monotonic shear; a cyclic shear ends after its cycles");
-    if (c.shear_damping_reference == DampingReference::mean_flow)
-      root.child("shear")
-          .child("damping_reference")
-          .fail(
-              "\"mean_flow\" follows the mean flow of one direction; a cyclic shear reverses it "
-              "(use \"absolute\")");
-  } else if (group == "shear" && !c.reload_stresses.empty()) {
-    // Multi-stage loading (docs/multi-stage.md): the stages' displacements add up.
-    const double total = c.shear_displacement * static_cast<double>(c.reload_stresses.size() + 1);
-    if (total >= c.box.extension_length)
-      root.fail(fmt::format(
-          "multi-stage loading: {} stages of {} m shear the box by {} m, which "
-          "needs box.extension_length > it (is {} m)",
-          c.reload_stresses.size() + 1, c.shear_displacement, total, c.box.extension_length));
-    const char* other = c.shear_platen == PlatenControl::fixed    ? "platen"
-                        : c.shear_end == ShearEnd::critical_state ? "until"
-                                                                  : nullptr;
-    if (other != nullptr)
-      root.child("shear").child(other).fail(
-          "multi-stage loading (shear.reload_stresses) reloads the platen's servo between its "
-          "stages and shears each by shear.displacement: not with a fixed platen nor to the "
-          "critical state");
-    if (c.stage_end_after_peak >= c.shear_displacement)
-      root.child("shear")
-          .child("stage_end_after_peak")
-          .fail(fmt::format("must be below shear.displacement ({} m), the stages' cap",
-                            c.shear_displacement));
-  } else if (group == "shear" && c.shear_displacement >= c.box.extension_length) {
-    root.fail(fmt::format("shear displacement {} m needs box.extension_length > it (is {} m)",
-                          c.shear_displacement, c.box.extension_length));
+  if (group == "shear") {
+    const auto key = [&root](const char* name) { return root.child("shear").child(name); };
+    check_shear_keys(c, key, root);
   }
-  if (group == "shear" && c.stage_end_after_peak > 0.0 && c.reload_stresses.empty())
-    root.child("shear")
-        .child("stage_end_after_peak")
-        .fail("ends the stages of a multi-stage test: give shear.reload_stresses too");
 }
 
 /// The checks of a target after confinement (docs/densities.md) and its generation porosity: the
@@ -131,6 +139,50 @@ void check_density_target(JsonNode& root, CaseConfig& c) {
   if (!root.child("sample").has("porosity")) c.specimen.porosity = kTargetGenerationPorosity;
 }
 
+/// Reads a stage's keys from `e` over `s`: every shear key but the protocol.
+void read_stage_keys(JsonNode& e, CaseConfig& s) {
+  for (const CaseKey& k : case_schema())
+    if (k.group() == "shear" && k.key() != "protocol") read_case_key(k, e, s);
+}
+
+/// shear.protocol (docs/protocol.md): each stage is checked as the case's shear object is (its
+/// bounds, the checks across its keys, its unknown keys), and the box's travel over the stages
+/// (the monotonic stages' displacements added, the widest cyclic swing on top) must stay within
+/// box.extension_length.
+void check_shear_protocol(JsonNode& root, const CaseConfig& c) {
+  if (c.shear_protocol.empty()) return;
+  JsonNode shear = root.child("shear");
+  JsonNode list = shear.child("protocol");
+  if (!c.reload_stresses.empty())
+    shear.child("reload_stresses")
+        .fail("with shear.protocol, multi-stage loading is one of its stages: give it there");
+  double travel = 0.0, swing = 0.0;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    JsonNode e = list.at(k);
+    CaseConfig s = c;
+    s.shear_protocol.clear();
+    read_stage_keys(e, s);
+    // A check on a key the stage takes from the case's shear object names it there.
+    const auto key = [&](const char* name) {
+      if (e.has(name)) return e.child(name);
+      return shear.has(name) ? shear.child(name) : JsonNode(e.raw(), e.file(), e.path());
+    };
+    check_shear_keys(s, key, e);
+    e.finish();
+    if (s.cyclic.amplitude > 0.0)
+      swing = std::max(swing, s.cyclic.amplitude);
+    else if (s.cyclic.stress_amplitude > 0.0)
+      swing = std::max(swing, s.shear_displacement);
+    else
+      travel += s.shear_displacement * static_cast<double>(s.reload_stresses.size() + 1);
+  }
+  if (travel + swing >= c.box.extension_length)
+    list.fail(fmt::format(
+        "the stages move the upper box by up to {} m ({} m of monotonic shear, cycles of up to {} "
+        "m on top), which needs box.extension_length > it (is {} m)",
+        travel + swing, travel, swing, c.box.extension_length));
+}
+
 }  // namespace
 
 CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const std::string& path) {
@@ -160,9 +212,28 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
   close_group(root, group, node, c);
   check_density_target(root, c);
   c.specimen.timestep_safety = c.timestep_safety;
+  check_shear_protocol(root, c);
   root.finish();
   check_case_bounds(c, file, path);  // the work it implies, before any is done
+  for (std::size_t k = 0; k < c.shear_protocol.size(); ++k)
+    check_case_bounds(shear_stage_case(c, k), file, fmt::format("{}/shear/protocol/{}", path, k));
   return c;
+}
+
+CaseConfig shear_stage_case(const CaseConfig& c, std::size_t k) {
+  CaseConfig s = c;
+  s.shear_protocol.clear();
+  if (c.shear_protocol.empty()) return s;
+  JsonNode e(c.shear_protocol.at(k), c.name, fmt::format("/shear/protocol/{}", k));
+  read_stage_keys(e, s);
+  return s;
+}
+
+std::vector<CaseConfig> shear_stage_cases(const CaseConfig& c) {
+  std::vector<CaseConfig> out;
+  for (std::size_t k = 0; k < std::max<std::size_t>(1, c.shear_protocol.size()); ++k)
+    out.push_back(shear_stage_case(c, k));
+  return out;
 }
 
 CaseConfig load_case(const std::string& path) {

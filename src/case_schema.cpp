@@ -231,6 +231,39 @@ void read_void_ratio_limits(JsonNode& s, CaseConfig& c) {
     v.fail(fmt::format("must be 0 < e_min < e_max (got [{}, {}])", c.target.e_min, c.target.e_max));
 }
 
+/// shear.protocol: a non-empty array of objects, kept as given (parse_case checks each stage once
+/// the whole case is read, docs/protocol.md).
+void read_shear_protocol(JsonNode& shear, CaseConfig& c) {
+  if (!shear.has("protocol")) return;
+  JsonNode list = shear.child("protocol");
+  if (!list.is_array() || list.size() == 0)
+    list.fail("expected a non-empty array of shear stages (objects of shear keys)");
+  c.shear_protocol.clear();
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const JsonNode e = list.at(k);
+    if (!e.is_object()) e.fail("expected an object of shear keys (a stage, docs/protocol.md)");
+    if (e.has("protocol")) e.fail("a stage of shear.protocol has no protocol of its own");
+    c.shear_protocol.push_back(e.raw());
+  }
+}
+
+/// shear.protocol as case_to_json writes it: per stage, its shear keys that case_to_json writes
+/// or that differ from the case's own (in SI), so that the file reads back to the same stages.
+nlohmann::json shear_protocol_json(const CaseConfig& c) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t k = 0; k < c.shear_protocol.size(); ++k) {
+    const CaseConfig s = shear_stage_case(c, k);
+    nlohmann::json stage = nlohmann::json::object();
+    for (const CaseKey& key : case_schema()) {
+      if (key.group() != "shear" || key.key() == "protocol" || !key.get) continue;
+      const nlohmann::json v = key.get(s);
+      if (!key.written || key.written(s) || v != key.get(c)) stage[key.key()] = v;
+    }
+    out.push_back(std::move(stage));
+  }
+  return out;
+}
+
 /// shear.reload_stresses: the normal stresses of the later stages of a multi-stage test, each a
 /// number > 0 [Pa] (docs/multi-stage.md).
 void read_reload_stresses(JsonNode& shear, CaseConfig& c) {
@@ -494,6 +527,12 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
                "shear/displacement (0: at shear/displacement; docs/multi-stage.md) [m]",
                member<&CaseConfig::stage_end_after_peak>()),
       [](const CaseConfig& c) { return c.stage_end_after_peak > 0.0; }));
+  t.push_back(written_when(
+      special("shear/protocol", protocol, "",
+              "the shear stages after the confinement, in order: each an object of shear keys "
+              "over this object's own (docs/protocol.md) [-]",
+              shear_protocol_json, read_shear_protocol),
+      [](const CaseConfig& c) { return !c.shear_protocol.empty(); }, "one stage: this object"));
   // With a target after confinement the search sets it (not written, and refused if given).
   t.push_back(written_when(
       simple("preparation/friction", KeyKind::number, K::non_negative, specimen,

@@ -542,19 +542,36 @@ constexpr const char* kCyclesHeader =
     "normal_stress_end_kPa,stored_energy_change_J_per_m,dissipated_J_per_m,work_J_per_m,"
     "energy_balance_error,shear_disp_max_mm,shear_disp_min_mm\n";
 
+/// The name of shear stage `index` of `count`: "shear" for the last (the stage whose results
+/// summary.json reports as the test's), "shear_1", "shear_2", ... before it.
+std::string shear_stage_name(int index, int count) {
+  return index + 1 == count ? "shear" : fmt::format("shear_{}", index + 1);
+}
+
 class ShearStage final : public Stage {
  public:
-  explicit ShearStage(const CaseConfig& c) : c_(c) {
+  /// Stage `index` of `count` shear stages from its case (shear_stage_case); `listed`: one of
+  /// shear.protocol's (else the case's one shear stage). A stage after the first measures the
+  /// platen's rise from the first's start and judges its own displacement from where it starts.
+  explicit ShearStage(const CaseConfig& c, int index = 0, int count = 1, bool listed = false)
+      : c_(c), index_(index), count_(count), listed_(listed) {
     // Constant volume: the platen keeps its height (it moves with the upper box along x).
     const GroupControl platen = c.shear_platen == PlatenControl::fixed
                                     ? GroupControl::fixed({kTopPlaten}, 1)
                                     : platen_servo(c);
     control_.groups = {GroupControl::moving(upper_box_walls(), 0, c.shear_speed), platen};
   }
-  std::string name() const override { return "shear"; }
+  std::string name() const override { return shear_stage_name(index_, count_); }
   void begin(CaseRun& run) override {
     y0_ = platen_height(*run.sim);
     length_ = box_length(run.sim->walls());
+    if (count_ > 1 && index_ == 0) run.records["shear_start"] = {{"platen_height_m", y0_}};
+    if (index_ > 0) {
+      y0_ = run.records.at("shear_start").at("platen_height_m").get<double>();
+      u_begin_ = upper_box_offset(run.sim->walls());
+      for (int k = 0; k < index_; ++k)
+        cycle_offset_ += run.records.at(shear_stage_name(k, count_)).at("cycles").get<int>();
+    }
     const double dt = run.sim->time_step(), v = c_.shear_speed;
     total_ = static_cast<std::int64_t>(std::ceil(c_.shear_displacement / (v * dt) - 1e-9));
     if (!c_.reload_stresses.empty()) {
@@ -579,6 +596,7 @@ class ShearStage final : public Stage {
   void enter(CaseRun& run) override {
     run.sim->set_contact_model(c_.engine.contact);  // the case's mu_r on every contact
     run.sim->set_local_damping(shear_local_damping(c_));
+    if (index_ > 0) run.sim->clear_damping_reference();  // an earlier stage's (apply_reference)
     solid_ = solid_area(*run.sim);
     steer(run);
     apply_reference(run);
@@ -613,7 +631,10 @@ class ShearStage final : public Stage {
     if (stress_cyclic_) stress_turn(run);
     return done();
   }
-  double fraction(const CaseRun&) const override {
+  double fraction(const CaseRun& run) const override {
+    return (index_ + own_fraction(run)) / count_;
+  }
+  double own_fraction(const CaseRun&) const {
     if (stress_cyclic_)
       return capped_ ? 1.0
                      : std::min(1.0, (static_cast<double>(cycles_.size()) + phase_ / 3.0) /
@@ -630,12 +651,18 @@ class ShearStage final : public Stage {
           "cycle {}/{}, u = {:+.3f} mm, tau = {:.1f} kPa",
           std::min<std::int64_t>(static_cast<std::int64_t>(cycles_.size()) + 1, c_.cyclic.cycles),
           c_.cyclic.cycles, 1e3 * u_, 1e-3 * tau_);
-    return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * u_,
+    return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * (u_ - u_begin_),
                        1e3 * c_.shear_displacement, 1e-3 * tau_);
   }
   void end(CaseRun& run) override {
-    run.records["shear"] = {
+    run.records[name()] = {
         {"steps", step_}, {"criterion", criterion_text()}, {"end_condition", end_text()}};
+    if (listed_) {
+      run.records[name()]["cycles"] = cycles_.size();
+      run.records[name()]["frames"] = frames(run);
+      run.records[name()]["results"] = stage_results(run);
+    }
+    if (index_ + 1 < count_) return;  // the final state's outputs: the last stage's
     run.records["final"] = write_field_measurements(run, c_, "final");
     if (std::FILE* f = run.stream("velocity_profile.csv", "y_mm,vx_over_shear_speed\n")) {
       const std::vector<double> prof = velocity_profile_ratio();
@@ -711,10 +738,16 @@ class ShearStage final : public Stage {
     f("stage_rows", nullptr, s.segments_, false);
     f("stage_first_step", nullptr, s.seg_begin_, false);
     f("stage_start_disp", nullptr, s.seg_u0_, false);
+    f("shear_disp_at_start", nullptr, s.u_begin_, false);
+    f("cycle_number_offset", nullptr, s.cycle_offset_, false);
+    f("vertical_disp_first", nullptr, s.dy0_, false);
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
   // For the summary.
+  const CaseConfig& config() const { return c_; }
+  /// The upper box's offset where this stage began [m] (0 for the first).
+  double u_begin() const { return u_begin_; }
   double y0() const { return y0_; }
   double length() const { return length_; }
   double peak() const { return peak_; }
@@ -794,13 +827,18 @@ class ShearStage final : public Stage {
     const Coordination z = coordination(sim);
     const EnergyBudget e = sim.energy();
     const double serr = sn / target() - 1.0;
-    if (std::FILE* f = run.stream("timeseries.csv", csv_header(timeseries_columns())))
+    const bool first = rows_ == 0;
+    // A later stage's first row is the state the stage before it ended at (its last row).
+    std::FILE* f = first && index_ > 0
+                       ? nullptr
+                       : run.stream("timeseries.csv", csv_header(timeseries_columns()));
+    if (f != nullptr)
       write_csv_row(f, timeseries_columns(),
                     TimeseriesRow{u_, tau_, tau_lower, sn, lateral_stress(w), dy, L, z.z, z.z_mech,
                                   box_porosity(sim, solid_), e, sim.unbalanced_force_ratio(), serr,
                                   sim.time(), sim.step_count()});
-    const bool first = rows_ == 0;
     if (first) sn0_ = sn;
+    if (first) dy0_ = dy;
     sn_ = sn;
     if (!first && sn > 0.0) ratio_peak_ = std::max(ratio_peak_, tau_ / sn);
     if (first) e0_ = {e.kinetic + e.strain, e.friction + e.rolling + e.damping(), e.work()};
@@ -833,7 +871,7 @@ class ShearStage final : public Stage {
       segment_start_[2] = u_;
     }
     if (!first && c_.shear_end == ShearEnd::critical_state) judge_steady_state(sn, dy);
-    if (u_ >= 0.9 * c_.shear_displacement) {
+    if (u_ - u_begin_ >= 0.9 * c_.shear_displacement) {
       res_sum_ += tau_;
       ++res_n_;
     }
@@ -841,7 +879,7 @@ class ShearStage final : public Stage {
       peak_ = tau_;
       peak_u_ = u_;
       peak_sn_ = sn;
-      snapshot(run, "peak", snapshot_attrs(run));
+      snapshot(run, index_ + 1 < count_ ? name() + "_peak" : "peak", snapshot_attrs(run));
     }
     // The series of snapshots every output.snapshot_interval of shear displacement (a multiple
     // of the rows' spacing), from the first row, and at the last row.
@@ -849,7 +887,7 @@ class ShearStage final : public Stage {
       const StepTrigger frames = frame_trigger(run);
       if (frames.fires(step_) || done()) {
         fs::create_directories(run.dir() / "snapshots");
-        snapshot(run, fmt::format("snapshots/shear_{:04d}", frames.index_at(step_)),
+        snapshot(run, fmt::format("snapshots/{}_{:04d}", name(), frames.index_at(step_)),
                  snapshot_attrs(run));
         write_series(run);
       }
@@ -894,7 +932,7 @@ class ShearStage final : public Stage {
   /// (shear_displacement) ends the shear.
   void stress_turn(CaseRun& run) {
     const double a = c_.cyclic.stress_amplitude;
-    if (std::fabs(u_) >= c_.shear_displacement) {
+    if (std::fabs(u_ - u_begin_) >= c_.shear_displacement) {
       capped_ = true;
       return;
     }
@@ -923,10 +961,11 @@ class ShearStage final : public Stage {
     const double lost = e.friction + e.rolling + e.damping() - cycle_e0_[1];
     const double work = e.work() - cycle_e0_[2];
     const double u = upper_box_offset(w);
-    cycles_.push_back({static_cast<double>(cycles_.size() + 1), std::max(cycle_tau_max_, tau),
-                       std::min(cycle_tau_min_, tau), tau, platen_height(*run.sim) - y0_, sn,
-                       stored, lost, work, lost != 0.0 ? (work - stored - lost) / lost : 0.0,
-                       std::max(cycle_u_max_, u), std::min(cycle_u_min_, u)});
+    cycles_.push_back({static_cast<double>(cycle_offset_ + static_cast<int>(cycles_.size()) + 1),
+                       std::max(cycle_tau_max_, tau), std::min(cycle_tau_min_, tau), tau,
+                       platen_height(*run.sim) - y0_, sn, stored, lost, work,
+                       lost != 0.0 ? (work - stored - lost) / lost : 0.0, std::max(cycle_u_max_, u),
+                       std::min(cycle_u_min_, u)});
     if (std::FILE* f = run.stream("cycles.csv", kCyclesHeader)) {
       const auto& r = cycles_.back();
       fmt::print(f,
@@ -1054,16 +1093,17 @@ class ShearStage final : public Stage {
     const SteadyStateParams& p = c_.steady;
     const bool servo = c_.shear_platen == PlatenControl::servo;
     const double volume = servo ? dy : (sn0_ != 0.0 ? sn / sn0_ : 0.0);
-    window_rows_.push_back({u_, sn != 0.0 ? tau_ / sn : 0.0, volume, tau_});
+    const double u = u_ - u_begin_;  // from the stage's start
+    window_rows_.push_back({u, sn != 0.0 ? tau_ / sn : 0.0, volume, tau_});
     std::size_t drop = 0;
-    while (drop < window_rows_.size() && window_rows_[drop][0] < u_ - p.window) ++drop;
+    while (drop < window_rows_.size() && window_rows_[drop][0] < u - p.window) ++drop;
     window_rows_.erase(window_rows_.begin(), window_rows_.begin() + static_cast<long>(drop));
-    if (u_ < 2.0 * p.window || window_rows_.size() < 3) return;
+    if (u < 2.0 * p.window || window_rows_.size() < 3) return;
     ratio_change_ = std::fabs(window_slope(1)) * p.window;
     volume_change_ = std::fabs(window_slope(2)) * (servo ? 1.0 : p.window);
     if (ratio_change_ <= p.ratio_change && volume_change_ <= p.volume_change) {
       steady_ = true;
-      steady_u_ = u_;
+      steady_u_ = u;
     }
   }
   /// The least-squares slope against u of column `k` of the window's rows.
@@ -1142,14 +1182,58 @@ class ShearStage final : public Stage {
   /// snapshots.xdmf: the temporal collection of the series' frames so far.
   void write_series(const CaseRun& run) const {
     if (!run.has_outputs() || c_.output.snapshot_interval <= 0) return;
-    const std::int64_t n = frame_trigger(run).index_at(step_) + 1;
     std::vector<std::string> files;
-    for (std::int64_t k = 0; k < n; ++k)
-      files.push_back(fmt::format("snapshots/shear_{:04d}.h5", k));
+    for (int j = 0; j <= index_; ++j) {  // the frames of the stages before this one, then its own
+      const std::string stage = shear_stage_name(j, count_);
+      const std::int64_t n =
+          j < index_ ? run.records.at(stage).at("frames").get<std::int64_t>() : frames(run);
+      for (std::int64_t k = 0; k < n; ++k)
+        files.push_back(fmt::format("snapshots/{}_{:04d}.h5", stage, k));
+    }
     write_snapshot_series((run.dir() / "snapshots.xdmf").string(), files);
   }
 
-  const CaseConfig& c_;
+  /// The frames of the snapshot series so far (0: none).
+  std::int64_t frames(const CaseRun& run) const {
+    if (!run.has_outputs() || c_.output.snapshot_interval <= 0) return 0;
+    return frame_trigger(run).index_at(step_) + 1;
+  }
+  /// A stage's row of summary.json's protocol_stages (docs/protocol.md).
+  nlohmann::json stage_results(const CaseRun& run) const {
+    const char* test = stress_cyclic_                             ? "cyclic_stress"
+                       : quarter_ > 0                             ? "cyclic"
+                       : segment_ > 0                             ? "multi_stage"
+                       : c_.shear_end == ShearEnd::critical_state ? "critical_state"
+                                                                  : "monotonic";
+    const bool servo = c_.shear_platen == PlatenControl::servo;
+    nlohmann::json r = {{"stage", index_ + 1},
+                        {"name", name()},
+                        {"test", test},
+                        {"platen", servo ? "servo" : "fixed"},
+                        {"shear_disp_start_mm", 1e3 * u_begin_},
+                        {"shear_disp_end_mm", 1e3 * u_},
+                        {"peak_shear_stress_kPa", 1e-3 * peak_},
+                        {"shear_disp_at_peak_mm", 1e3 * peak_u_},
+                        {"final_shear_stress_kPa", 1e-3 * tau_},
+                        {"vertical_disp_start_mm", 1e3 * dy0_},
+                        {"vertical_disp_end_mm", 1e3 * (platen_height(*run.sim) - y0_)},
+                        {"normal_stress_start_kPa", 1e-3 * sn0_},
+                        {"normal_stress_end_kPa", 1e-3 * sn_},
+                        {"normal_stress_mean_error",
+                         servo ? nlohmann::json(mean_servo_error()) : nlohmann::json(nullptr)},
+                        {"energy_balance_error", energy_balance_error()},
+                        {"cycles", cycles_.size()},
+                        {"steps", step_}};
+    if (c_.shear_end == ShearEnd::critical_state) r["critical_state_reached"] = steady_;
+    return r;
+  }
+
+  const CaseConfig c_;  ///< the stage's case (a copy: shear_stage_case makes it)
+  int index_ = 0, count_ = 1;
+  bool listed_ = false;   ///< one of shear.protocol's stages (its row in protocol_stages)
+  double u_begin_ = 0.0;  ///< the upper box's offset at the stage's start [m]
+  int cycle_offset_ = 0;  ///< the cycles of the stages before this one
+  double dy0_ = 0.0;      ///< the platen's rise at the stage's first row [m]
   BoxControl control_;
   double solid_ = 0;
   double y0_ = 0, length_ = 0;
@@ -1228,9 +1312,33 @@ nlohmann::json protocol_json(const CaseConfig& c) {
           {"snapshot_interval_mm", 1e3 * c.output.snapshot_interval}};
 }
 
+/// The checks of shear.protocol's stages before the last (docs/protocol.md): each servo stage
+/// holds its normal stress, each closes its energy balance, each shear to the critical state
+/// reaches it.
+void add_protocol_reasons(const nlohmann::json& stages, std::vector<std::string>& out) {
+  for (std::size_t k = 0; k + 1 < stages.size(); ++k) {
+    const nlohmann::json& st = stages[k];
+    const int i = st["stage"].get<int>();
+    if (st["normal_stress_mean_error"].is_number() &&
+        std::fabs(st["normal_stress_mean_error"].get<double>()) > kQuality.normal_stress_error)
+      out.push_back(
+          fmt::format("stage {}: normal stress error {:.3g} % (the servo is to hold {:g} %)", i,
+                      100.0 * st["normal_stress_mean_error"].get<double>(),
+                      100.0 * kQuality.normal_stress_error));
+    if (std::fabs(st["energy_balance_error"].get<double>()) > kQuality.energy_balance)
+      out.push_back(fmt::format("stage {}: energy balance off by {:.2g} (bound {:g})", i,
+                                st["energy_balance_error"].get<double>(), kQuality.energy_balance));
+    if (st.contains("critical_state_reached") && !st["critical_state_reached"].get<bool>())
+      out.push_back(fmt::format("stage {}: no steady state by its cap", i));
+  }
+}
+
 }  // namespace
 
-std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::json& summary) {
+std::vector<std::string> quality_reasons(const CaseConfig& whole, const nlohmann::json& summary) {
+  // The test's checks are its last shear stage's (shear.protocol: the others' below).
+  const std::size_t n = whole.shear_protocol.size();
+  const CaseConfig c = shear_stage_case(whole, n > 0 ? n - 1 : 0);
   std::vector<std::string> out;
   const auto num = [&](const char* key) {
     const auto it = summary.find(key);
@@ -1260,7 +1368,7 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
         drag, 100.0 * drag / peak));
   // A drained test should reach its peak before the end. Under constant volume a dilative
   // specimen's tau climbs along its stress path to the end: no peak to reach.
-  const double u_peak = num("shear_disp_at_peak_mm");
+  const double u_peak = num("shear_disp_at_peak_mm") - summary.value("shear_disp_start_mm", 0.0);
   if (c.shear_platen == PlatenControl::servo && !c.cyclic.any() && c.reload_stresses.empty() &&
       u_peak >= kQuality.peak_fraction * 1e3 * c.shear_displacement)
     out.push_back(fmt::format(
@@ -1310,6 +1418,7 @@ std::vector<std::string> quality_reasons(const CaseConfig& c, const nlohmann::js
   if (std::fabs(energy) > kQuality.energy_balance)
     out.push_back(fmt::format("energy balance over the shear off by {:.2g} (bound {:g})", energy,
                               kQuality.energy_balance));
+  if (summary.contains("protocol_stages")) add_protocol_reasons(summary["protocol_stages"], out);
   return out;
 }
 
@@ -1323,7 +1432,7 @@ std::unique_ptr<Stage> make_stage(const CaseConfig& c) {
 StageRunOptions runner_options(const CaseConfig& c) {
   StageRunOptions o;
   o.engine = c.engine;
-  o.protocol = direct_shear_protocol();
+  o.protocol = direct_shear_protocol(c);
   o.config_hash = json_hash(case_identity_json(c));
   o.cache_prefix = fmt::format("{}-seed{}", c.sample, c.specimen.seed);
   o.cache_base = {{"program", "granshear"}, {"engine", kVersion}};
@@ -1360,6 +1469,13 @@ const std::vector<StageInfo>& direct_shear_stage_table() {
 StageList direct_shear_stages(const CaseConfig& c) {
   StageList s;
   for (const StageInfo& info : direct_shear_stage_table()) {
+    if (info.name == "shear" && !c.shear_protocol.empty()) {
+      // shear.protocol (docs/protocol.md): its stages in order, each from its own case.
+      const int n = static_cast<int>(c.shear_protocol.size());
+      for (int k = 0; k < n; ++k)
+        s.push_back(std::make_unique<ShearStage>(shear_stage_case(c, k), k, n, true));
+      continue;
+    }
     s.push_back(info.make(c));
     if (s.back()->name() != info.name)
       throw std::logic_error(fmt::format("stage table: {} makes {}", info.name, s.back()->name()));
@@ -1367,16 +1483,30 @@ StageList direct_shear_stages(const CaseConfig& c) {
   return s;
 }
 
-std::string direct_shear_protocol() {
+std::string direct_shear_protocol(const CaseConfig& c) {
   std::string out;
+  const int n = static_cast<int>(c.shear_protocol.size());
   for (const StageInfo& info : direct_shear_stage_table()) {
     if (!out.empty()) out += ',';
-    out += info.name;
+    if (info.name != "shear" || n == 0) {
+      out += info.name;
+      continue;
+    }
+    for (int k = 0; k < n; ++k) {
+      if (k > 0) out += ',';
+      out += shear_stage_name(k, n);
+    }
   }
   return out;
 }
 
+std::string direct_shear_protocol() {
+  return direct_shear_protocol(CaseConfig{});
+}
+
 const StageInfo* find_stage_info(std::string_view name) {
+  // The stages of shear.protocol before the last ("shear_1", ...) are shear stages too.
+  if (name.starts_with("shear_")) name = "shear";
   for (const StageInfo& info : direct_shear_stage_table())
     if (info.name == name) return &info;
   return nullptr;
@@ -1692,6 +1822,22 @@ TargetRun find_target_friction(const CaseConfig& c, const CaseRunOptions& opt,
   return r;
 }
 
+/// shear.protocol's summary.json keys (docs/protocol.md): a row per stage (protocol_stages), the
+/// records of the stages before the last, and where the last began.
+void add_protocol_results(nlohmann::json& summary, const CaseConfig& c, const nlohmann::json& rec,
+                          const ShearStage& last) {
+  if (c.shear_protocol.empty()) return;
+  const int n = static_cast<int>(c.shear_protocol.size());
+  nlohmann::json rows = nlohmann::json::array();
+  for (int k = 0; k < n; ++k) {
+    const std::string name = shear_stage_name(k, n);
+    rows.push_back(rec.at(name).at("results"));
+    if (k + 1 < n) summary["stages"][name] = rec.at(name);
+  }
+  summary["protocol_stages"] = rows;
+  summary["shear_disp_start_mm"] = 1e3 * last.u_begin();
+}
+
 /// The density at the start of shear against the gradation's limits (sample.void_ratio_limits),
 /// and the target's search.
 void add_density_results(nlohmann::json& summary, const CaseConfig& c, const TargetRun& t) {
@@ -1765,7 +1911,8 @@ nlohmann::json run_direct_shear(const CaseConfig& c, const CaseRunOptions& opt) 
 
   const Simulation& sim = *run.sim;
   const auto& shear = dynamic_cast<const ShearStage&>(*stages.back());
-  nlohmann::json summary = case_summary(run_c, sim, shear, run.records);
+  nlohmann::json summary = case_summary(shear.config(), sim, shear, run.records);
+  add_protocol_results(summary, run_c, run.records, shear);
   add_density_results(summary, c, target);
   const std::vector<std::string> reasons = quality_reasons(c, summary);
   summary["questionable"] = !reasons.empty();

@@ -84,6 +84,9 @@ const std::vector<StageInfo>& direct_shear_stage_table();
 StageList direct_shear_stages(const CaseConfig& c);
 /// The stage names joined by commas, as recorded in checkpoints.
 std::string direct_shear_protocol();
+/// The stage names of case `c`'s protocol (with shear.protocol: its stages, "shear_1", ...,
+/// "shear").
+std::string direct_shear_protocol(const CaseConfig& c);
 /// The table's entry of a stage name (null: not one of the protocol's stages).
 const StageInfo* find_stage_info(std::string_view name);
 

@@ -8,6 +8,7 @@ set(GRANSHEAR_TEST_TIERS test_physics=physics test_determinism=regression test_d
     test_critical_state=regression
     test_cyclic=regression
     test_multi_stage=regression
+    test_protocol=regression
     test_densities=regression
     test_stages=regression)
 file(GLOB GRANSHEAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)

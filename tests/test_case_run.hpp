@@ -29,14 +29,15 @@ inline std::filesystem::path fresh_dir(const std::string& name) {
 }
 
 /// Runs (or resumes) the case in `dir` on one thread; with `stop_advances` >= 0, stops after that
-/// many advances of the shear stage (the summary is then null).
+/// many advances of the shear stage (of stage `stop_stage`: 2 is the first shear stage; the
+/// summary is then null).
 inline nlohmann::json run_case(const CaseConfig& c, const std::filesystem::path& dir,
-                               int stop_advances = -1) {
+                               int stop_advances = -1, int stop_stage = 2) {
   CaseRunOptions o;
   o.out_dir = dir.string();
   o.progress = false;
   if (stop_advances >= 0) {
-    o.stop_stage = 2;
+    o.stop_stage = stop_stage;
     o.stop_advances = stop_advances;
   }
   omp_set_num_threads(1);
@@ -56,12 +57,13 @@ inline std::string file_bytes(const std::filesystem::path& p) {
 /// byte. Folders under the temporary directory named after `tag`.
 inline void expect_resumes_bitwise(const CaseConfig& c, const std::string& tag,
                                    const std::vector<int>& advances,
-                                   const std::vector<std::string>& files) {
+                                   const std::vector<std::string>& files, int stop_stage = 2) {
   const std::filesystem::path straight = fresh_dir(tag + "_straight");
   ASSERT_FALSE(run_case(c, straight).is_null());
   for (const int n : advances) {
     const std::filesystem::path d = fresh_dir(tag + "_resumed_" + std::to_string(n));
-    EXPECT_TRUE(run_case(c, d, n).is_null()) << "did not stop after " << n << " advances";
+    EXPECT_TRUE(run_case(c, d, n, stop_stage).is_null())
+        << "did not stop after " << n << " advances of stage " << stop_stage;
     ASSERT_TRUE(std::filesystem::exists(d / "checkpoint.h5"));
     ASSERT_FALSE(run_case(c, d).is_null());
     for (const std::string& f : files)

@@ -391,6 +391,7 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"shear.displacement", "m"},
       {"shear.local_damping", ""},
       {"shear.platen", ""},           // added with the key (constant volume), dimensionless
+      {"shear.protocol", ""},         // added with the key (the protocol as data): no column
       {"shear.reload_stresses", ""},  // added with the key (multi-stage loading): a list, no column
       {"shear.speed", "m_per_s"},
       {"shear.stage_end_after_peak", "m"},  // added with the key (multi-stage at the peak)

@@ -87,3 +87,46 @@ def test_multi_stage_case_marks_its_stage_peaks(tmp_path):
     assert list(x) == [0.2, 0.5] and list(y) == [80, 150]
     assert "35.0" in marks[0].get_label() and "10.0 kPa" in marks[0].get_label()
     assert sorted(t.get_text() for t in ax.texts) == ["100 kPa", "200 kPa"]
+
+
+def make_protocol_case(root):
+    """Two stages (docs/protocol.md): a cycle at constant volume (rows 0-4), then drained (5-8)."""
+    d = Path(root) / "protocol"
+    d.mkdir()
+    u = np.array([0.0, 0.2, 0.0, -0.2, 0.0, 0.1, 0.2, 0.3, 0.4])
+    ts = pd.DataFrame({"shear_disp_mm": u, "shear_stress_kPa": [0, 90, 0, -80, 5, 60, 70, 65, 64],
+                       "normal_stress_kPa": [150, 200, 170, 160, 140, 150, 150, 150, 150],
+                       "vertical_disp_mm": [0, 0, 0, 0, 0, 0.01, 0.02, 0.03, 0.04],
+                       "coordination": 3.0 + 0 * u, "step": 1000 + 10 * np.arange(9)})
+    ts.to_csv(d / "timeseries.csv", index=False)
+    (d / "config.resolved.json").write_text(json.dumps({"name": "protocol", "shear": {}}))
+    (d / "summary.json").write_text(json.dumps(
+        {"peak_shear_stress_kPa": 70, "protocol_stages": [
+            {"stage": 1, "test": "cyclic", "platen": "fixed", "steps": 40},
+            {"stage": 2, "test": "monotonic", "platen": "servo", "steps": 40}]}))
+    return d
+
+
+def test_protocol_case_draws_each_stage_and_the_stress_path(tmp_path):
+    fig = pc.draw(make_protocol_case(tmp_path))
+    tau = fig.axes[0]
+    lines = [ln for ln in tau.lines if ln.get_label().startswith("stage ")]
+    assert [ln.get_label() for ln in lines] == ["stage 1: cyclic, constant volume",
+                                                "stage 2: monotonic, drained"]
+    assert list(lines[0].get_xdata()) == [0.0, 0.2, 0.0, -0.2, 0.0]
+    assert list(lines[1].get_xdata()) == [0.0, 0.1, 0.2, 0.3, 0.4]  # joined at its first row
+    # The peak marked is the last stage's (70 kPa), not the cycle's 90.
+    peak = [ln for ln in tau.lines if ln.get_label().startswith("peak")]
+    assert peak[0].get_ydata()[0] == 70
+    # A stage at constant volume: the third panel is the stress path, each stage in its colour.
+    path = fig.axes[2]
+    assert "normal stress" in path.get_xlabel()
+    assert list(path.lines[0].get_xdata()) == [150, 200, 170, 160, 140]
+
+
+def test_protocol_of_a_running_case_draws_one_series(tmp_path):
+    d = make_protocol_case(tmp_path)
+    (d / "summary.json").unlink()
+    fig = pc.draw(d)
+    assert len(fig.axes[0].lines) == 2  # the series and its peak
+    assert "coordination" in fig.axes[2].get_ylabel()
