@@ -154,8 +154,11 @@ void write_status(const fs::path& case_dir, const CaseStatus& s) {
 double overall_fraction(const CaseStatus& s) {
   if (s.state == "done") return 1.0;
   double before = 0.0;
+  // A stage of shear.protocol ("shear_1", ...) is the table's shear: its fraction is the whole
+  // list's (ShearStage::fraction).
+  const StageInfo* stage = find_stage_info(s.stage);
   for (const StageInfo& info : direct_shear_stage_table()) {
-    if (s.stage == info.name)
+    if (stage == &info)
       return before + info.time_share * std::min(1.0, info.progress_gain * s.fraction);
     before += info.time_share;
   }

@@ -12,6 +12,7 @@
 #include "case_config.hpp"
 #include "direct_shear.hpp"
 #include "json_input.hpp"
+#include "study_folder.hpp"
 #include "test_case_run.hpp"
 #include "test_support.hpp"
 
@@ -185,6 +186,20 @@ TEST(Protocol, StoppedInEitherStageResumesToTheSameBits) {
   const std::vector<std::string> files = {"summary.json", "timeseries.csv", "cycles.csv"};
   test::expect_resumes_bitwise(c, "gs_test_protocol_first", {0, 15}, files, 2);
   test::expect_resumes_bitwise(c, "gs_test_protocol_second", {0, 10}, files, 3);
+}
+
+TEST(Protocol, AStudyCountsEveryShearStageAsTheShearsShare) {
+  // status.json names the running stage; ShearStage::fraction is then the whole list's.
+  CaseStatus first, last, confined;
+  first.state = last.state = confined.state = "running";
+  first.stage = "shear_1";
+  last.stage = "shear";
+  first.fraction = last.fraction = 0.25;
+  confined.stage = "consolidate";
+  confined.fraction = 1.0;
+  EXPECT_DOUBLE_EQ(overall_fraction(first), overall_fraction(last));
+  EXPECT_GT(overall_fraction(first), overall_fraction(confined));
+  EXPECT_LT(overall_fraction(first), 1.0);
 }
 
 }  // namespace
