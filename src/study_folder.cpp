@@ -151,6 +151,11 @@ void write_status(const fs::path& case_dir, const CaseStatus& s) {
   write_file_atomic((case_dir / "status.json").string(), j.dump(2) + "\n");
 }
 
+double case_seconds(const nlohmann::json& timing) {
+  if (!timing.is_object()) return 0.0;
+  return timing.value("wall_seconds", 0.0) + timing.value("target_search_seconds", 0.0);
+}
+
 double overall_fraction(const CaseStatus& s) {
   if (s.state == "done") return 1.0;
   double before = 0.0;

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "case_lock.hpp"  // now_epoch, hostname: the clock and host of status.json
 
 namespace gs {
@@ -45,6 +47,9 @@ void write_status(const std::filesystem::path& case_dir, const CaseStatus& s);
 /// A case's fraction of its wall time, from its stage and the stage's own fraction (the stage
 /// table's shares), for progress and ETA.
 double overall_fraction(const CaseStatus& s);
+/// A finished case's wall time from its timing.json [s]: its stages' (all sessions) and the
+/// search of its target after confinement before them (docs/densities.md); 0 without them.
+double case_seconds(const nlohmann::json& timing);
 
 /// --jobs / --threads when given (>= 0), else the study's value; 0 is "automatic" either way.
 int choose(int option, int study_value);

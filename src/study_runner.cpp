@@ -193,10 +193,11 @@ std::string status_table(const Study& s, const fs::path& dir, double* eta_out, i
     if (st.state == "done") {
       const nlohmann::json t = read_json_or_null(dir / c.id / "timing.json");
       if (t.is_object()) {
+        const double seconds = case_seconds(t);
         auto& e = sample_time[c.config.sample];
-        e.first += t.value("wall_seconds", 0.0);
+        e.first += seconds;
         e.second += 1;
-        done_seconds += t.value("wall_seconds", 0.0);
+        done_seconds += seconds;
         done_cost += case_cost(c);
       }
     } else if (const double g = session_gain(st); g > 0.0) {

@@ -12,6 +12,7 @@
 #include "case_config.hpp"
 #include "json_input.hpp"
 #include "study.hpp"
+#include "study_folder.hpp"
 #include "study_runner.hpp"
 #include "test_support.hpp"
 
@@ -555,6 +556,15 @@ TEST(Study, DimensionColumnsNameTheUnitOfTheirValues) {
   EXPECT_EQ(s.dimensions[0].column, "sample");
   EXPECT_EQ(s.dimensions[1].column, "rolling_friction");
   EXPECT_EQ(s.dimensions[2].column, "shear_speed_m_per_s");
+}
+
+TEST(Study, AFinishedCasesTimeCountsItsTargetSearch) {
+  // The ETA scales the finished cases' times: a case with a target after confinement spent
+  // target_search_seconds before its stages (timing.json keeps the two apart).
+  EXPECT_DOUBLE_EQ(case_seconds({{"wall_seconds", 250.0}, {"target_search_seconds", 120.0}}),
+                   370.0);
+  EXPECT_DOUBLE_EQ(case_seconds({{"wall_seconds", 250.0}}), 250.0);
+  EXPECT_DOUBLE_EQ(case_seconds(nullptr), 0.0);
 }
 
 }  // namespace
