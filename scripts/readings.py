@@ -121,9 +121,10 @@ def relative_density(porosity, limits):
     return (e_max - e) / (e_max - e_min)
 
 
-def merged_rows(sources, limits, mus):
+def merged_rows(sources, limits, mus, left_out=None):
     """The done cases of a reading as flat summary rows (sample, rolling_friction, replicate,
-    seed, the numbers), each with its relative density at the start of shear."""
+    seed, the numbers), each with its relative density at the start of shear. The questionable
+    cases are left out (as REPORT.md's tests leave them out), their ids added to `left_out`."""
     rows = []
     for k, (path, sample, where) in enumerate(sources):
         try:
@@ -140,10 +141,14 @@ def merged_rows(sources, limits, mus):
             if not matches(c, where):
                 continue
             s = res.summary(c.case)
-            if s is None or res.questionable(c.case):
+            if s is None:
                 continue
             mu = float(c.rolling_friction)
             if mus is not None and not any(abs(mu - m) < 1e-12 for m in mus):
+                continue
+            if res.questionable(c.case):
+                if left_out is not None:
+                    left_out.append(c.case)
                 continue
             name = c["sample"] if has_sample else sample
             row = {"case": f"s{k + 1}-{c.case}", "sample": name, "rolling_friction": mu,
@@ -340,7 +345,8 @@ def main(argv=None):
         paper = claims.load_paper(a.paper_study)
         for text in a.reading:
             label, sources = parse_reading(text)
-            rows = merged_rows(sources, limits, mus)
+            left_out = []
+            rows = merged_rows(sources, limits, mus, left_out)
             if not rows:
                 raise InputError(f"--reading {text}: no done case that passed its checks")
             d = write_reading(out, label, rows)
@@ -351,7 +357,9 @@ def main(argv=None):
                 f"{p}" + (f" (sample {s})" if s else "") +
                 "".join(f", {k} = {' or '.join(f'{x:g}' if isinstance(x, float) else str(x) for x in v)}"
                         for k, v in w.items()) for p, s, w in sources) +
-                f" ({len(df)} cases)")
+                f" ({len(df)} cases" +
+                (f"; {len(left_out)} questionable left out: {', '.join(left_out)}"
+                 if left_out else "") + ")")
         report_text = None
         if a.paper_report:
             try:

@@ -123,3 +123,16 @@ def test_paper_report_gains_one_section_on_its_contradicted_claims(tmp_path):
     assert "**C1.1**" not in text
     # Equal strengths here: the claim is not resolved under r1.
     assert "  - r1: not resolved (" in text
+
+
+def test_questionable_cases_are_left_out_and_named(tmp_path):
+    up = lambda mu, s: 100 + 50 * mu + 0.3 * s  # noqa: E731
+    rows = cases("fine", [0.0, 0.4], [1, 2, 3], up, 0.17)
+    for r in rows:
+        r["questionable"] = r["case"] == "fine-mur0.4-rep2"
+    a = folder(tmp_path, "a", rows)
+    out = tmp_path / "out"
+    assert rd.main(["--reading", f"a={a}", "--out", str(out)]) == 0
+    merged = pd.read_csv(out / "a" / "summary.csv")
+    assert len(merged) == 5 and "s1-fine-mur0.4-rep2" not in set(merged.case)
+    assert "(5 cases; 1 questionable left out: fine-mur0.4-rep2)" in (out / "readings.md").read_text()
