@@ -151,6 +151,10 @@ struct CaseConfig {
   /// of shear keys given over the case's own (shear_stage_case), as checked by parse_case.
   /// Empty: one shear stage from the shear keys (the paper's protocol).
   std::vector<nlohmann::json> shear_protocol;
+  /// Before the box moves, it rests while the platen's servo brings sigma_n to normal_stress by
+  /// the consolidation's criterion (a stage of shear.protocol after one at constant volume:
+  /// docs/protocol.md).
+  bool shear_reconsolidate = false;
   ConsolidationParams consolidation{};
   DensityTarget target{};         ///< the density after confinement instead of preparation.friction
   double servo_gain = 0.8;        ///< alpha_s of the platen [-]

@@ -84,6 +84,13 @@ void check_shear_keys(const CaseConfig& c, const std::function<JsonNode(const ch
     where.fail(fmt::format("shear displacement {} m needs box.extension_length > it (is {} m)",
                            c.shear_displacement, c.box.extension_length));
   }
+  if (c.shear_reconsolidate && c.shear_platen == PlatenControl::fixed)
+    key("reconsolidate").fail("a rest under the platen's servo: not with \"platen\": \"fixed\"");
+  if (c.shear_reconsolidate && !c.reload_stresses.empty())
+    key("reconsolidate")
+        .fail(
+            "multi-stage loading holds its own reloads (shear.reload_stresses): not with "
+            "reconsolidate");
   if (c.stage_end_after_peak > 0.0 && c.reload_stresses.empty())
     key("stage_end_after_peak")
         .fail("ends the stages of a multi-stage test: give shear.reload_stresses too");

@@ -528,6 +528,12 @@ void add_shear_and_preparation_keys(std::vector<CaseKey>& t) {
                member<&CaseConfig::stage_end_after_peak>()),
       [](const CaseConfig& c) { return c.stage_end_after_peak > 0.0; }));
   t.push_back(written_when(
+      simple("shear/reconsolidate", KeyKind::boolean, K::none, protocol,
+             "before the box moves, it rests while the platen's servo brings sigma_n to "
+             "normal_stress by the consolidation's criterion (docs/protocol.md) [-]",
+             member<&CaseConfig::shear_reconsolidate>()),
+      [](const CaseConfig& c) { return c.shear_reconsolidate; }));
+  t.push_back(written_when(
       special("shear/protocol", protocol, "",
               "the shear stages after the confinement, in order: each an object of shear keys "
               "over this object's own (docs/protocol.md) [-]",

@@ -566,6 +566,7 @@ class ShearStage final : public Stage {
     y0_ = platen_height(*run.sim);
     length_ = box_length(run.sim->walls());
     if (count_ > 1 && index_ == 0) run.records["shear_start"] = {{"platen_height_m", y0_}};
+    reconsolidating_ = c_.shear_reconsolidate;
     if (index_ > 0) {
       y0_ = run.records.at("shear_start").at("platen_height_m").get<double>();
       u_begin_ = upper_box_offset(run.sim->walls());
@@ -602,6 +603,7 @@ class ShearStage final : public Stage {
     apply_reference(run);
   }
   bool advance(CaseRun& run) override {
+    if (reconsolidating_) return reconsolidate(run), false;
     if (rows_ == 0) {
       record(run);  // the consolidated state, before the first shear step
       if (quarter_ > 0 || stress_cyclic_) start_cycle(run);
@@ -642,6 +644,9 @@ class ShearStage final : public Stage {
     return total_ > 0 ? static_cast<double>(step_) / static_cast<double>(total_) : 1.0;
   }
   std::string detail(const CaseRun&) const override {
+    if (reconsolidating_)
+      return fmt::format("at rest, reconsolidating to {:.0f} kPa ({} steps)", 1e-3 * target(),
+                         hold_steps_);
     if (segment_ > 0)
       return fmt::format("stage {}/{} at {:.0f} kPa{}, u = {:.3f} mm, tau = {:.1f} kPa", stage_ + 1,
                          c_.reload_stresses.size() + 1, 1e-3 * target(),
@@ -657,6 +662,10 @@ class ShearStage final : public Stage {
   void end(CaseRun& run) override {
     run.records[name()] = {
         {"steps", step_}, {"criterion", criterion_text()}, {"end_condition", end_text()}};
+    if (c_.shear_reconsolidate) {
+      run.records[name()]["reconsolidation_steps"] = recons_steps_;
+      run.records[name()]["reconsolidation_converged"] = recons_converged_;
+    }
     if (listed_) {
       run.records[name()]["cycles"] = cycles_.size();
       run.records[name()]["frames"] = frames(run);
@@ -741,6 +750,9 @@ class ShearStage final : public Stage {
     f("shear_disp_at_start", nullptr, s.u_begin_, false);
     f("cycle_number_offset", nullptr, s.cycle_offset_, false);
     f("vertical_disp_first", nullptr, s.dy0_, false);
+    f("reconsolidating", nullptr, s.reconsolidating_, false);
+    f("reconsolidation_steps", nullptr, s.recons_steps_, false);
+    f("reconsolidation_converged", nullptr, s.recons_converged_, false);
   }
   void check(const CaseRun& run) const override { check_state(*run.sim, c_, "shear"); }
 
@@ -829,7 +841,8 @@ class ShearStage final : public Stage {
     const double serr = sn / target() - 1.0;
     const bool first = rows_ == 0;
     // A later stage's first row is the state the stage before it ended at (its last row).
-    std::FILE* f = first && index_ > 0
+    // (After a rest, reconsolidate, it is a new state and has its row.)
+    std::FILE* f = first && index_ > 0 && recons_steps_ < 0
                        ? nullptr
                        : run.stream("timeseries.csv", csv_header(timeseries_columns()));
     if (f != nullptr)
@@ -905,7 +918,8 @@ class ShearStage final : public Stage {
   /// Sets the walls' control for the step that starts now (on entering, and at each turn of a
   /// cyclic shear): the upper box at the shear speed in the direction of the leg.
   void steer(CaseRun& run) {
-    control_.groups[0].velocity = holding_ ? 0.0 : direction(step_) * c_.shear_speed;
+    control_.groups[0].velocity =
+        holding_ || reconsolidating_ ? 0.0 : direction(step_) * c_.shear_speed;
     if (c_.shear_platen == PlatenControl::servo) control_.groups[1].target_stress = target();
     run.sim->clear_controllers();
     control_.enter(run.sim->walls());
@@ -1018,6 +1032,19 @@ class ShearStage final : public Stage {
   /// stage row records whether it converged). Then a row of the reloaded state, and the shear
   /// goes on.
   void hold(CaseRun& run) {
+    bool converged = false;
+    if (!hold_check(run, converged)) return;
+    holding_ = false;
+    record(run);  // the reloaded state, at the same u
+    start_segment(run);
+    segment_start_[3] = static_cast<double>(hold_steps_);
+    segment_start_[4] = converged ? 1.0 : 0.0;
+    steer(run);
+  }
+
+  /// One check of a rest at the servo's target (hold, reconsolidate): true when the rest ends,
+  /// with `converged` whether the criterion held (else max_steps ended it).
+  bool hold_check(CaseRun& run, bool& converged) {
     const ConsolidationParams& k = c_.consolidation;
     run.sim->run(k.check_interval);
     hold_steps_ += k.check_interval;
@@ -1025,13 +1052,19 @@ class ShearStage final : public Stage {
     const bool ok = std::fabs(err) < k.stress_tolerance &&
                     run.sim->unbalanced_force_ratio() < k.equilibrium_ratio;
     hold_passed_ = ok ? hold_passed_ + 1 : 0;
-    const bool converged = hold_steps_ >= k.min_steps && hold_passed_ >= k.consecutive_checks;
-    if (!converged && hold_steps_ < k.max_steps) return;
-    holding_ = false;
-    record(run);  // the reloaded state, at the same u
-    start_segment(run);
-    segment_start_[3] = static_cast<double>(hold_steps_);
-    segment_start_[4] = converged ? 1.0 : 0.0;
+    converged = hold_steps_ >= k.min_steps && hold_passed_ >= k.consecutive_checks;
+    return converged || hold_steps_ >= k.max_steps;
+  }
+  /// shear.reconsolidate: the box at rest until the platen holds normal_stress (hold_check),
+  /// before the stage's first row; then the stage starts from the reconsolidated state.
+  void reconsolidate(CaseRun& run) {
+    bool converged = false;
+    if (!hold_check(run, converged)) return;
+    reconsolidating_ = false;
+    recons_steps_ = hold_steps_;
+    recons_converged_ = converged;
+    hold_steps_ = 0;
+    hold_passed_ = 0;
     steer(run);
   }
 
@@ -1225,6 +1258,10 @@ class ShearStage final : public Stage {
                         {"cycles", cycles_.size()},
                         {"steps", step_}};
     if (c_.shear_end == ShearEnd::critical_state) r["critical_state_reached"] = steady_;
+    if (c_.shear_reconsolidate) {
+      r["reconsolidation_steps"] = recons_steps_;
+      r["reconsolidation_converged"] = recons_converged_;
+    }
     return r;
   }
 
@@ -1234,6 +1271,10 @@ class ShearStage final : public Stage {
   double u_begin_ = 0.0;  ///< the upper box's offset at the stage's start [m]
   int cycle_offset_ = 0;  ///< the cycles of the stages before this one
   double dy0_ = 0.0;      ///< the platen's rise at the stage's first row [m]
+  /// shear.reconsolidate: resting now, the steps the rest took (-1: none) and whether it held.
+  bool reconsolidating_ = false;
+  std::int64_t recons_steps_ = -1;
+  bool recons_converged_ = false;
   BoxControl control_;
   double solid_ = 0;
   double y0_ = 0, length_ = 0;
@@ -1331,6 +1372,11 @@ void add_protocol_reasons(const nlohmann::json& stages, std::vector<std::string>
     if (st.contains("critical_state_reached") && !st["critical_state_reached"].get<bool>())
       out.push_back(fmt::format("stage {}: no steady state by its cap", i));
   }
+  for (const nlohmann::json& st : stages)  // the last stage's rest too
+    if (st.contains("reconsolidation_converged") && !st["reconsolidation_converged"].get<bool>())
+      out.push_back(fmt::format(
+          "stage {}: the rest before it ran to consolidation.max_steps without holding the stress",
+          st["stage"].get<int>()));
 }
 
 }  // namespace

@@ -392,6 +392,7 @@ TEST(CaseSchema, ColumnUnitsAreThoseOfBefore) {
       {"shear.local_damping", ""},
       {"shear.platen", ""},           // added with the key (constant volume), dimensionless
       {"shear.protocol", ""},         // added with the key (the protocol as data): no column
+      {"shear.reconsolidate", ""},    // added with the key (a rest before a stage)
       {"shear.reload_stresses", ""},  // added with the key (multi-stage loading): a list, no column
       {"shear.speed", "m_per_s"},
       {"shear.stage_end_after_peak", "m"},  // added with the key (multi-stage at the peak)

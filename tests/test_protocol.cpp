@@ -3,7 +3,8 @@
 // same bits); a cyclic stage at constant volume followed by a drained monotonic one runs as one
 // test (one time series, continuous, the height held in the first stage and the normal stress in
 // the second), resumes to the same bits after a stop in either stage, and bad lists are refused
-// before any work with the JSON path of the offending key.
+// before any work with the JSON path of the offending key. A rest between stages
+// (shear.reconsolidate) brings sigma_n back to normal_stress with the box at rest.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -186,6 +187,64 @@ TEST(Protocol, StoppedInEitherStageResumesToTheSameBits) {
   const std::vector<std::string> files = {"summary.json", "timeseries.csv", "cycles.csv"};
   test::expect_resumes_bitwise(c, "gs_test_protocol_first", {0, 15}, files, 2);
   test::expect_resumes_bitwise(c, "gs_test_protocol_second", {0, 10}, files, 3);
+}
+
+/// One cycle at constant volume, then (after a rest that reconsolidates to 150 kPa) 0.4 mm
+/// drained.
+nlohmann::json cyclic_rest_drained() {
+  return protocol_json({{"protocol",
+                         {{{"platen", "fixed"}, {"cyclic_amplitude", "0.2 mm"}, {"cycles", 1}},
+                          {{"reconsolidate", true}}}}});
+}
+
+TEST(Protocol, ARestReconsolidatesBeforeTheNextStage) {
+  const CaseConfig c = parse_case(cyclic_rest_drained(), "rest.json");
+  const fs::path dir = test::fresh_dir("gs_test_protocol_rest");
+  const nlohmann::json s = test::run_case(c, dir);
+  ASSERT_FALSE(s.is_null());
+  const nlohmann::json& st = s["protocol_stages"];
+  ASSERT_EQ(st.size(), 2u);
+  EXPECT_FALSE(st[0].contains("reconsolidation_steps"));
+  ASSERT_TRUE(st[1]["reconsolidation_converged"].get<bool>());
+  // At least min_steps (5000 here), in whole checks (consolidation.check_interval, 1000).
+  const auto steps = st[1]["reconsolidation_steps"].get<std::int64_t>();
+  EXPECT_GE(steps, 5000);
+  EXPECT_EQ(steps % 1000, 0);
+  // The cycle left sigma_n elsewhere; the rest brings it to 150 kPa within the consolidation's
+  // tolerance (1 %) with the box where the cycle ended, and the drained stage starts from there.
+  EXPECT_GT(std::fabs(st[0]["normal_stress_end_kPa"].get<double>() - 150.0), 1.5);
+  EXPECT_NEAR(st[1]["normal_stress_start_kPa"].get<double>(), 150.0, 1.5);
+  EXPECT_DOUBLE_EQ(st[1]["shear_disp_start_mm"].get<double>(),
+                   st[0]["shear_disp_end_mm"].get<double>());
+  // The reconsolidated state has its row: the row after the cycle's last, at the same u, with
+  // sigma_n at 150 kPa and a jump of steps of the rest.
+  auto ts = test::csv_columns(dir / "timeseries.csv");
+  const std::vector<double>& step = ts["step"];
+  std::size_t k = 1;
+  while (k < step.size() && step[k] - step[k - 1] < static_cast<double>(steps)) ++k;
+  ASSERT_LT(k, step.size()) << "no row after the rest";
+  EXPECT_DOUBLE_EQ(ts["shear_disp_mm"][k], ts["shear_disp_mm"][k - 1]);
+  EXPECT_NEAR(ts["normal_stress_kPa"][k], 150.0, 1.5);
+  fs::remove_all(dir);
+}
+
+TEST(Protocol, StoppedDuringTheRestResumesToTheSameBits) {
+  test::expect_resumes_bitwise(parse_case(cyclic_rest_drained(), "rest.json"),
+                               "gs_test_protocol_rest", {3}, {"summary.json", "timeseries.csv"}, 3);
+}
+
+TEST(Protocol, ARestNeedsTheServoAndIsNotMultiStageLoadings) {
+  using nlohmann::json;
+  const auto with = [](const json& stage) {
+    return protocol_json({{"protocol", json::array({stage})}});
+  };
+  EXPECT_NE(refusal(with({{"reconsolidate", true}, {"platen", "fixed"}}))
+                .find("/shear/protocol/0/reconsolidate: a rest under the platen's servo"),
+            std::string::npos);
+  EXPECT_NE(refusal(with({{"reconsolidate", true}, {"reload_stresses", {200000}}}))
+                .find("/shear/protocol/0/reconsolidate: multi-stage loading"),
+            std::string::npos);
+  EXPECT_EQ(refusal(with({{"reconsolidate", true}})), "");
 }
 
 TEST(Protocol, AStudyCountsEveryShearStageAsTheShearsShare) {
