@@ -176,8 +176,6 @@ double consolidation_friction(const CaseConfig& c);
 /// Stage `k` of shear.protocol: the case with the stage's shear keys over its own and no
 /// protocol (the case itself, as one stage, without a protocol).
 CaseConfig shear_stage_case(const CaseConfig& c, std::size_t k);
-/// The shear stages' cases: one per stage of shear.protocol, else the case itself.
-std::vector<CaseConfig> shear_stage_cases(const CaseConfig& c);
 
 CaseConfig load_case(const std::string& path);
 /// `doc` is the case object; `file` names it in messages and anchors relative paths.

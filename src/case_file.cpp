@@ -146,10 +146,14 @@ void check_density_target(JsonNode& root, CaseConfig& c) {
   if (!root.child("sample").has("porosity")) c.specimen.porosity = kTargetGenerationPorosity;
 }
 
-/// Reads a stage's keys from `e` over `s`: every shear key but the protocol.
-void read_stage_keys(JsonNode& e, CaseConfig& s) {
+/// The case of a stage of shear.protocol: `c` without its protocol, with every shear key of the
+/// stage `e` read over its own.
+CaseConfig stage_case(const CaseConfig& c, JsonNode& e) {
+  CaseConfig s = c;
+  s.shear_protocol.clear();
   for (const CaseKey& k : case_schema())
     if (k.group() == "shear" && k.key() != "protocol") read_case_key(k, e, s);
+  return s;
 }
 
 /// shear.protocol (docs/protocol.md): each stage is checked as the case's shear object is (its
@@ -166,9 +170,7 @@ void check_shear_protocol(JsonNode& root, const CaseConfig& c) {
   double travel = 0.0, swing = 0.0;
   for (std::size_t k = 0; k < list.size(); ++k) {
     JsonNode e = list.at(k);
-    CaseConfig s = c;
-    s.shear_protocol.clear();
-    read_stage_keys(e, s);
+    const CaseConfig s = stage_case(c, e);
     // A check on a key the stage takes from the case's shear object names it there.
     const auto key = [&](const char* name) {
       if (e.has(name)) return e.child(name);
@@ -228,19 +230,9 @@ CaseConfig parse_case(const nlohmann::json& doc, const std::string& file, const 
 }
 
 CaseConfig shear_stage_case(const CaseConfig& c, std::size_t k) {
-  CaseConfig s = c;
-  s.shear_protocol.clear();
-  if (c.shear_protocol.empty()) return s;
+  if (c.shear_protocol.empty()) return c;
   JsonNode e(c.shear_protocol.at(k), c.name, fmt::format("/shear/protocol/{}", k));
-  read_stage_keys(e, s);
-  return s;
-}
-
-std::vector<CaseConfig> shear_stage_cases(const CaseConfig& c) {
-  std::vector<CaseConfig> out;
-  for (std::size_t k = 0; k < std::max<std::size_t>(1, c.shear_protocol.size()); ++k)
-    out.push_back(shear_stage_case(c, k));
-  return out;
+  return stage_case(c, e);
 }
 
 CaseConfig load_case(const std::string& path) {

@@ -656,7 +656,7 @@ class ShearStage final : public Stage {
           "cycle {}/{}, u = {:+.3f} mm, tau = {:.1f} kPa",
           std::min<std::int64_t>(static_cast<std::int64_t>(cycles_.size()) + 1, c_.cyclic.cycles),
           c_.cyclic.cycles, 1e3 * u_, 1e-3 * tau_);
-    return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * (u_ - u_begin_),
+    return fmt::format("u = {:.3f}/{:.2f} mm, tau = {:.1f} kPa", 1e3 * travel(),
                        1e3 * c_.shear_displacement, 1e-3 * tau_);
   }
   void end(CaseRun& run) override {
@@ -760,6 +760,9 @@ class ShearStage final : public Stage {
   const CaseConfig& config() const { return c_; }
   /// The upper box's offset where this stage began [m] (0 for the first).
   double u_begin() const { return u_begin_; }
+  /// The shear displacement from the stage's start [m]: what its displacement, residual, steady
+  /// window and stress-cyclic cap count (u itself for the first stage).
+  double travel() const { return u_ - u_begin_; }
   double y0() const { return y0_; }
   double length() const { return length_; }
   double peak() const { return peak_; }
@@ -884,7 +887,7 @@ class ShearStage final : public Stage {
       segment_start_[2] = u_;
     }
     if (!first && c_.shear_end == ShearEnd::critical_state) judge_steady_state(sn, dy);
-    if (u_ - u_begin_ >= 0.9 * c_.shear_displacement) {
+    if (travel() >= 0.9 * c_.shear_displacement) {
       res_sum_ += tau_;
       ++res_n_;
     }
@@ -946,7 +949,7 @@ class ShearStage final : public Stage {
   /// (shear_displacement) ends the shear.
   void stress_turn(CaseRun& run) {
     const double a = c_.cyclic.stress_amplitude;
-    if (std::fabs(u_ - u_begin_) >= c_.shear_displacement) {
+    if (std::fabs(travel()) >= c_.shear_displacement) {
       capped_ = true;
       return;
     }
@@ -1126,7 +1129,7 @@ class ShearStage final : public Stage {
     const SteadyStateParams& p = c_.steady;
     const bool servo = c_.shear_platen == PlatenControl::servo;
     const double volume = servo ? dy : (sn0_ != 0.0 ? sn / sn0_ : 0.0);
-    const double u = u_ - u_begin_;  // from the stage's start
+    const double u = travel();
     window_rows_.push_back({u, sn != 0.0 ? tau_ / sn : 0.0, volume, tau_});
     std::size_t drop = 0;
     while (drop < window_rows_.size() && window_rows_[drop][0] < u - p.window) ++drop;

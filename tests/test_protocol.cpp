@@ -50,8 +50,7 @@ std::string refusal(const nlohmann::json& j) {
 TEST(Protocol, EachStageIsTheCaseWithItsKeysOverTheShearObject) {
   const CaseConfig c = parse_case(cyclic_then_drained(), "protocol.json");
   ASSERT_EQ(c.shear_protocol.size(), 2u);
-  const std::vector<CaseConfig> s = shear_stage_cases(c);
-  ASSERT_EQ(s.size(), 2u);
+  const std::vector<CaseConfig> s = {shear_stage_case(c, 0), shear_stage_case(c, 1)};
   EXPECT_EQ(s[0].shear_platen, PlatenControl::fixed);
   EXPECT_DOUBLE_EQ(s[0].cyclic.amplitude, 0.0002);  // "0.2 mm", in SI
   EXPECT_EQ(s[0].cyclic.cycles, 1);
@@ -70,7 +69,7 @@ TEST(Protocol, EachStageIsTheCaseWithItsKeysOverTheShearObject) {
   const CaseConfig plain = parse_case(protocol_json({}), "plain.json");
   EXPECT_FALSE(case_to_json(plain)["shear"].contains("protocol"));
   EXPECT_EQ(direct_shear_protocol(plain), direct_shear_protocol());
-  EXPECT_EQ(shear_stage_cases(plain).size(), 1u);
+  EXPECT_EQ(case_to_json(shear_stage_case(plain, 0)), case_to_json(plain));
 }
 
 TEST(Protocol, BadListsAreRefusedWithTheirPath) {
